@@ -23,6 +23,9 @@ import scipy.sparse.csgraph as csgraph
 from scipy.spatial import cKDTree
 
 
+_DENSE_MAX = 64  # up to this many agents the disk graph comes from a dense distance matrix
+
+
 @dataclass(frozen=True, eq=False)
 class CommGraph:
     """Undirected graph over agents 0..n-1; ``edges`` is (E, 2) int with i < j, sorted."""
@@ -44,6 +47,17 @@ class CommGraph:
         n = len(pos)
         if n < 2 or range <= 0:
             edges = np.zeros((0, 2), dtype=np.int64)
+        elif n <= _DENSE_MAX:
+            # a few dozen robots: one distance matrix is cheaper than building a tree, and its
+            # upper triangle comes out already sorted (i < j, row-major)
+            d = pos[:, None, :] - pos[None, :, :]
+            close = np.sqrt(np.einsum("ijk,ijk->ij", d, d)) <= range
+            np.fill_diagonal(close, False)
+            if active is not None:
+                close &= active[:, None] & active[None, :]
+            i, j = np.nonzero(np.triu(close, 1))
+            nbrs = tuple(np.flatnonzero(row) for row in close)
+            return CommGraph(n=n, edges=np.stack([i, j], -1).astype(np.int64), range=range, _nbrs=nbrs)
         else:
             edges = cKDTree(pos).query_pairs(range, output_type="ndarray").astype(np.int64)
         if active is not None and len(edges):

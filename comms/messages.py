@@ -73,12 +73,15 @@ def _enc_hook(obj: Any) -> Any:
     raise TypeError(f"cannot encode {type(obj).__name__}: use numbers, strings, lists, dicts, numpy arrays or Records")
 
 
+_HEADER = msgspec.msgpack.Decoder(tuple[str, tuple[int, ...]])
+
+
 def _ext_hook(code: int, data: memoryview) -> Any:
     if code != _ARRAY_EXT:
         raise ValueError(f"unknown extension code {code} in message")
     n = int.from_bytes(data[:4], "little")
-    dtype, shape = msgspec.msgpack.decode(data[4 : 4 + n])
-    arr = np.frombuffer(data[4 + n :], dtype=np.dtype(dtype)).reshape(shape)
+    dtype, shape = _HEADER.decode(data[4 : 4 + n])
+    arr = np.frombuffer(data[4 + n :], dtype=dtype).reshape(shape)
     return arr.copy()  # own the memory (the frame buffer is reused)
 
 
@@ -87,16 +90,25 @@ _DECODER = msgspec.msgpack.Decoder(ext_hook=_ext_hook)
 
 
 def _revive(obj: Any) -> Any:
-    if isinstance(obj, dict):
+    """Rebuild records in a freshly decoded tree, in place (the tree is ours: nothing else holds
+    it). Exact type checks, not isinstance: MessagePack gives plain dicts and lists only."""
+    t = type(obj)
+    if t is dict:
+        for k, v in obj.items():
+            if type(v) is dict or type(v) is list:
+                obj[k] = _revive(v)
         tag = obj.get(_TAG)
-        if isinstance(tag, str):
+        if type(tag) is str:
             cls = _REGISTRY.get(tag)
             if cls is None:
                 raise ValueError(f"unknown record type {tag!r}: is the module defining it imported?")
-            return cls(**{k: _revive(v) for k, v in obj.items() if k != _TAG})
-        return {k: _revive(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_revive(v) for v in obj]
+            del obj[_TAG]
+            return cls(**obj)
+        return obj
+    if t is list:
+        for i, v in enumerate(obj):
+            if type(v) is dict or type(v) is list:
+                obj[i] = _revive(v)
     return obj
 
 

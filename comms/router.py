@@ -66,7 +66,7 @@ class Router:
         for s, outbox in enumerate(outboxes):
             if not outbox:
                 continue
-            nbrs = graph.neighbours(s)
+            nbrs = graph.neighbours(s).tolist()
             for msg in outbox:
                 if not isinstance(msg, Message):
                     raise TypeError(f"agent {self.ids[s]} sent a {type(msg).__name__}: outbox items must be Messages")
@@ -80,16 +80,16 @@ class Router:
                     r = self.index.get(msg.to)
                     if r is None:
                         raise ValueError(f"agent {self.ids[s]} addressed a message to unknown agent {msg.to!r}")
-                    receivers = np.array([r]) if graph.has_edge(s, r) else np.array([], dtype=int)
-                    if not len(receivers):
+                    receivers = [r] if graph.has_edge(s, r) else []
+                    if not receivers:
                         report.dropped.append((s, r))
+                queue = self._queue[due]
                 for r in receivers:
-                    r = int(r)
                     if loss > 0.0 and self.rng.random() < loss:
                         report.dropped.append((s, r))
                         continue
                     report.delivered.append((s, r))
-                    self._queue[due][r].append((s, seq, stamped))
+                    queue[r].append((s, seq, stamped))
         return report
 
     def deliver(self, k: int) -> list[list[Message]]:

@@ -69,7 +69,7 @@ def _summary_table(summary: dict, units: dict[str, str]) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm.metrics import METRICS
-    from swarm.runtime.runlog import RunLog
+    from swarm.runtime.runlog import RunFolderError, RunLog, claim_run_folder, new_run_folder
     from swarm.runtime.executors import AgentStartError
     from swarm.runtime.tick import AgentFailed, Simulation
 
@@ -79,9 +79,17 @@ def cmd_run(args: argparse.Namespace) -> int:
             import ray  # noqa: F401
         except ImportError:
             raise UserError("--executor ray needs Ray: pip install 'swarm-vision[ray]'") from None
-    out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    if out.exists() and any(out.iterdir()) and not args.out:
-        out = out.with_name(out.name + f"-{int(time.time() * 1000) % 1000:03d}")
+    # one folder, one run: a default folder is new (unique even for runs started at once); an
+    # --out folder that already holds a run is refused, never mixed into or silently replaced
+    try:
+        if args.out:
+            out = claim_run_folder(args.out, overwrite=args.overwrite)
+        else:
+            out = new_run_folder("runs", sc.name)
+    except RunFolderError as e:
+        raise UserError(f"{e}; choose another --out, or add --overwrite to replace that run") from None
+    except OSError as e:
+        raise UserError(f"run folder: {e}") from None
     log = RunLog(out, sc.record.every, sc.record.flush_every, sc.record.info)
     observers = [log]
     viewer = None
@@ -173,7 +181,8 @@ def parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scenario")
     scenario_args(r)
-    r.add_argument("--out", help="run folder (default runs/<name>-<time>)")
+    r.add_argument("--out", help="run folder (default: a new runs/<name>-<time>); refused if it holds a run")
+    r.add_argument("--overwrite", action="store_true", help="with --out: replace the run already in that folder")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--view", action="store_true", help="serve the live 3D view in the browser")
     r.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")

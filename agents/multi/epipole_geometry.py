@@ -64,6 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.vision.camera_geometry import skew, to_homogeneous
+from agents.vision.features import match_descriptors
 from agents.vision.fundamental import epipoles
 
 __all__ = [
@@ -228,15 +229,10 @@ def relative_heading(F: np.ndarray, x_own: np.ndarray, x_nbr: np.ndarray, K_own:
 
 def mutual_nearest(desc1: np.ndarray, desc2: np.ndarray, max_distance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (i1, i2) of mutual nearest neighbours in L2 descriptor distance, at most
-    ``max_distance`` apart, sorted by i1. Symmetric: swapping the sets swaps the pairs.
+    ``max_distance`` apart, sorted by i1. Symmetric: swapping the sets swaps the pairs (on equal
+    distances the lowest index is the nearest).
 
-    Exact nearest neighbours with scipy's k-d tree (single-threaded C, no BLAS threads)."""
-    from scipy.spatial import cKDTree
-
-    a, b = np.asarray(desc1, np.float64), np.asarray(desc2, np.float64)
-    if len(a) == 0 or len(b) == 0:
-        return np.zeros(0, int), np.zeros(0, int)
-    d_ab, j_of_i = cKDTree(b).query(a, k=1)
-    _, i_of_j = cKDTree(a).query(b, k=1)
-    i1 = np.flatnonzero((i_of_j[j_of_i] == np.arange(len(a))) & (d_ab <= max_distance))
-    return i1, j_of_i[i1]
+    Exact distances (scipy's cdist: single-threaded C, no BLAS threads), by
+    :func:`agents.vision.features.match_descriptors`."""
+    m = match_descriptors(desc1, desc2, metric="exact", mutual=True, max_distance=max_distance)
+    return m.idx1, m.idx2

@@ -14,6 +14,7 @@ the headings reach a common value (the consensus protocol of the "Multi-robot sy
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 import msgspec
@@ -31,7 +32,8 @@ class HeadingMsg(Message):
 
 
 def wrap(a: float) -> float:
-    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+    """a wrapped to (-pi, pi] (Python's float % has numpy's sign rule: the same bits as np.mod)."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 class HeadingConsensus(Behaviour):
@@ -53,7 +55,7 @@ class HeadingConsensus(Behaviour):
         theta = obs["compass"].heading
         others = [m.heading for m in inbox if isinstance(m, HeadingMsg)]
         w = self.params.K * sum(wrap(h - theta) for h in others)
-        w = float(np.clip(w, -self.params.w_max, self.params.w_max))
+        w = min(max(float(w), -self.params.w_max), self.params.w_max)
         return Decision(
             action=np.array([self.params.v, w]),
             outbox=[HeadingMsg(heading=theta)],

@@ -17,26 +17,16 @@ from __future__ import annotations
 import numpy as np
 
 from agents.observations import CameraReading
+from agents.vision import features
 from agents.vision.homography import estimate_homography_robust, homography_dlt
 
 
 def match_descriptors(d1: np.ndarray, d2: np.ndarray, ratio: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs (i1, i2) of mutual nearest neighbours (L2) passing Lowe's ratio test."""
-    d1 = np.asarray(d1, dtype=np.float64)
-    d2 = np.asarray(d2, dtype=np.float64)
-    if len(d1) == 0 or len(d2) == 0:
-        return np.zeros(0, int), np.zeros(0, int)
-    from scipy.spatial.distance import cdist
-
-    D = cdist(d1, d2)  # (no BLAS call: steadier under CPU contention)
-    j = np.argmin(D, axis=1)
-    i_back = np.argmin(D, axis=0)
-    i1 = np.arange(len(d1))
-    keep = i_back[j] == i1
-    if D.shape[1] >= 2:
-        part = np.partition(D, 1, axis=1)
-        keep &= part[:, 0] < ratio * np.maximum(part[:, 1], 1e-12)
-    return i1[keep], j[keep]
+    """Index pairs (i1, i2), sorted by i1, of mutual nearest neighbours (exact L2) passing Lowe's
+    ratio test best < ratio * max(second, 1e-12), so an exact match passes even when duplicated
+    (:func:`agents.vision.features.match_descriptors`)."""
+    m = features.match_descriptors(d1, d2, metric="exact", mutual=True, ratio=ratio, ratio_floor=1e-12)
+    return m.idx1, m.idx2
 
 
 def match_readings(a: CameraReading, b: CameraReading, ratio: float = 0.8) -> tuple[np.ndarray, np.ndarray]:

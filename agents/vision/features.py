@@ -8,9 +8,12 @@ Source: 000_591438af36df7527.txt, slide "Features": Harris corner extractor, lin
 * SIFT, ORB; AKAZE when the installed OpenCV has ``cv2.AKAZE_create`` (OpenCV 5 moved it to
   contrib). SURF is patented and not in OpenCV's free build: asking for it raises
   ``FeatureUnavailableError`` (a ValueError) naming SIFT and ORB as the alternatives.
-* Matching: brute force with cross-check, or Lowe's ratio test. Each match carries its descriptor
-  distance (L2 for SIFT, Hamming for binary descriptors), the "link error" used by the
-  data-association methods.
+* Matching: one matcher, :func:`match_descriptors`, for every descriptor array of the project
+  (synthetic landmark descriptors as well as OpenCV's): nearest neighbours with an optional
+  mutual (cross) check, Lowe's ratio test on one or both sides and an absolute distance gate.
+  :func:`match_features` is its front for :class:`Features` ("crosscheck" or "ratio"). Each match
+  carries its descriptor distance (L2 for SIFT and synthetic descriptors, Hamming for binary
+  ones), the "link error" used by the data-association methods.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ __all__ = [
     "harris_corners",
     "detect_line_segments",
     "detect_and_describe",
+    "descriptor_distances",
+    "match_descriptors",
     "match_features",
     "matched_points",
 ]
@@ -171,37 +176,141 @@ def detect_and_describe(
     return Features(pts, desc, norm, sizes, resp, method)
 
 
+def descriptor_distances(d1: np.ndarray, d2: np.ndarray, method: str = "exact") -> np.ndarray:
+    """Pairwise L2 distances (m1, m2), float64, between descriptor rows d1 (m1, D), d2 (m2, D).
+
+    * ``"exact"``: scipy's ``cdist``, each distance summed on its own (no BLAS call, so steady
+      under CPU contention); 0 exactly for identical rows.
+    * ``"gram"``: sqrt(|a|^2 + |b|^2 - 2 a.b) with one matrix product (BLAS), clamped at 0;
+      faster on large sets, absolute error about 1e-8 (identical rows give about 1e-8, not 0).
+    """
+    a = np.asarray(d1, dtype=np.float64)
+    b = np.asarray(d2, dtype=np.float64)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+        raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
+    if method == "exact":
+        from scipy.spatial.distance import cdist
+
+        return cdist(a, b)
+    if method == "gram":
+        sq = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * (a @ b.T)
+        return np.sqrt(np.maximum(sq, 0.0))
+    raise ValueError(f"method must be 'exact' or 'gram', got {method!r}")
+
+
 @lru_cache(maxsize=8)
-def _matcher(norm: int, cross_check: bool) -> cv2.BFMatcher:
-    return cv2.BFMatcher(norm, crossCheck=cross_check)
+def _matcher(norm: int) -> cv2.BFMatcher:
+    return cv2.BFMatcher(norm, crossCheck=False)
+
+
+def _two_nearest(q: np.ndarray, t: np.ndarray, norm: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each row of q: (index of its nearest row of t, that distance, the second-nearest
+    distance or inf), by OpenCV's brute force (the nearest is the first of equals, as argmin)."""
+    knn = _matcher(norm).knnMatch(q, t, k=2)
+    j = np.fromiter((p[0].trainIdx for p in knn), np.int64, len(knn))
+    d1 = np.fromiter((p[0].distance for p in knn), np.float64, len(knn))
+    d2 = np.fromiter((p[1].distance if len(p) > 1 else np.inf for p in knn), np.float64, len(knn))
+    return j, d1, d2
+
+
+def match_descriptors(
+    d1: np.ndarray,
+    d2: np.ndarray,
+    *,
+    metric: str | int = "exact",
+    mutual: bool = True,
+    ratio: float | None = None,
+    ratio_floor: float = 0.0,
+    ratio_both: bool = False,
+    max_distance: float = np.inf,
+) -> Matches:
+    """Nearest-neighbour matches from descriptor rows ``d1`` (m1, D) (the queries) to ``d2``
+    (m2, D): the one matcher of the project.
+
+    Row i of d1 is matched to j = its nearest row of d2 (on equal distances the lowest index, as
+    ``argmin``), and the pair (i, j) is kept when all the enabled tests pass:
+
+    * ``mutual`` (cross-check): i is also the nearest row of d1 to d2[j] (lowest index on ties).
+    * ``ratio`` (Lowe's test; None: off): best < ratio * second, with second the second-smallest
+      distance of row i (an equal distance counts: two equally near rows fail). With
+      ``ratio_floor`` > 0 the test is best < ratio * max(second, ratio_floor): an exact match
+      (best = 0) then passes even when its descriptor is in d2 twice. A row with one candidate
+      only has second = inf and passes.
+    * ``ratio_both``: the ratio test also along the column, against the second-smallest distance
+      from d2[j] to the rows of d1 (symmetric in the two sets).
+    * ``max_distance``: best <= max_distance (for a strict gate best < g, pass
+      ``np.nextafter(g, -np.inf)``: the same test on floats).
+
+    ``metric``: ``"exact"`` or ``"gram"`` L2 on float64 (see :func:`descriptor_distances`), or an
+    OpenCV norm (``cv2.NORM_L2``, ``cv2.NORM_HAMMING``...) computed by ``cv2.BFMatcher`` on the
+    arrays as given (float32 or uint8), the numbers of OpenCV's own matcher.
+
+    Returns :class:`Matches` sorted by idx1 (int64), with the distance of each match (float64).
+    Empty sets give no matches, whatever their shapes. Swapping d1 and d2 with ``mutual=True``
+    (and ``ratio_both`` or no ratio) swaps the pairs, up to ties.
+
+    Example::
+
+        >>> d = np.eye(3)
+        >>> m = match_descriptors(d, d[[2, 0, 1]] + 0.01, ratio=0.8)
+        >>> m.idx1.tolist(), m.idx2.tolist()
+        ([0, 1, 2], [1, 2, 0])
+    """
+    if ratio is not None and not 0 < ratio <= 1:
+        raise ValueError(f"ratio must be in (0, 1] or None, got {ratio!r}")
+    if len(d1) == 0 or len(d2) == 0:
+        return Matches(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    need_cols = mutual or (ratio is not None and ratio_both)
+    if isinstance(metric, str):
+        D = descriptor_distances(d1, d2, metric)
+        rows = np.arange(D.shape[0])
+        j = np.argmin(D, axis=1)
+        best = D[rows, j]
+        second = np.partition(D, 1, axis=1)[:, 1] if D.shape[1] > 1 else np.full(D.shape[0], np.inf)
+        if need_cols:
+            i_back = np.argmin(D, axis=0)
+            second_col = np.partition(D, 1, axis=0)[1, :] if D.shape[0] > 1 else np.full(D.shape[1], np.inf)
+    else:
+        a, b = np.asarray(d1), np.asarray(d2)
+        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or a.dtype != b.dtype:
+            raise ValueError(f"descriptors must be (m, D) of one dtype, got {a.shape} {a.dtype} and {b.shape} {b.dtype}")
+        j, best, second = _two_nearest(a, b, int(metric))
+        rows = np.arange(len(a))
+        if need_cols:
+            i_back, _, second_col = _two_nearest(b, a, int(metric))
+    keep = best <= max_distance
+    if mutual:
+        keep &= i_back[j] == rows
+    if ratio is not None:
+        for sec in (second, second_col[j]) if ratio_both else (second,):
+            keep &= best < ratio * (np.maximum(sec, ratio_floor) if ratio_floor > 0 else sec)
+    return Matches(rows[keep].astype(np.int64), j[keep].astype(np.int64), best[keep].astype(np.float64))
 
 
 def match_features(f1: Features, f2: Features, strategy: str = "crosscheck", ratio: float = 0.8) -> Matches:
-    """Brute-force matching; strategy "crosscheck" (mutual nearest neighbours) or "ratio"
-    (Lowe's test: best distance < ratio * second best). Sorted by increasing distance."""
+    """Brute-force matching of OpenCV features (:func:`match_descriptors` with the features'
+    norm): strategy "crosscheck" (mutual nearest neighbours) or "ratio" (Lowe's test: best
+    distance < ratio * second best; no match when f2 has fewer than two features). Sorted by
+    increasing distance (stable: equal distances in the order of f1)."""
     if f1.norm != f2.norm:
         raise ValueError("feature sets use different descriptor norms (different methods)")
     empty = Matches(np.zeros(0, int), np.zeros(0, int), np.zeros(0))
     if len(f1) == 0 or len(f2) == 0:
         return empty
     if strategy == "crosscheck":
-        ms = _matcher(f1.norm, True).match(f1.descriptors, f2.descriptors)
+        m = match_descriptors(f1.descriptors, f2.descriptors, metric=f1.norm, mutual=True)
     elif strategy == "ratio":
         if not 0 < ratio <= 1:
             raise ValueError(f"ratio must be in (0, 1], got {ratio}")
         if len(f2) < 2:
             return empty
-        knn = _matcher(f1.norm, False).knnMatch(f1.descriptors, f2.descriptors, k=2)
-        ms = [p[0] for p in knn if len(p) == 2 and p[0].distance < ratio * p[1].distance]
+        m = match_descriptors(f1.descriptors, f2.descriptors, metric=f1.norm, mutual=False, ratio=ratio)
     else:
         raise ValueError(f"strategy must be 'crosscheck' or 'ratio', got {strategy!r}")
-    if not ms:
+    if len(m) == 0:
         return empty
-    i1 = np.fromiter((m.queryIdx for m in ms), int, len(ms))
-    i2 = np.fromiter((m.trainIdx for m in ms), int, len(ms))
-    d = np.fromiter((m.distance for m in ms), float, len(ms))
-    order = np.argsort(d, kind="stable")
-    return Matches(i1[order], i2[order], d[order])
+    order = np.argsort(m.distance, kind="stable")
+    return Matches(m.idx1[order], m.idx2[order], m.distance[order])
 
 
 def matched_points(f1: Features, f2: Features, m: Matches) -> tuple[np.ndarray, np.ndarray]:

@@ -1,7 +1,10 @@
 """Executors: where ``behaviour.step`` runs. They differ in nothing else (DESIGN.md).
 
 Every executor is built from the agents' specs and seeds, and answers ``step(obs, inboxes)`` with
-one :class:`~agents.base.Decision` per agent, or None for an agent that is out of the run. An
+one :class:`~agents.base.Decision` per agent, or None for an agent that is out of the run.
+``step`` is ``submit`` then ``collect``: an executor whose agents run elsewhere (processes, Ray)
+hands the observations out in ``submit`` and returns at once, so the tick can do work that does
+not depend on the decisions while the agents think. An
 agent whose behaviour raises (or whose process dies) is reported in ``failures`` with its id and
 traceback; the tick then stops the run or carries on without it, as the scenario says.
 """
@@ -48,6 +51,16 @@ class Executor:
 
     def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
         raise NotImplementedError
+
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+        """Hand this tick's observations and inboxes to the agents (default: keep them for collect)."""
+        self._submitted = (obs, inboxes)
+
+    def collect(self) -> list[Decision | None]:
+        """The decisions of the observations last submitted."""
+        obs, inboxes = self._submitted
+        del self._submitted
+        return self.step(obs, inboxes)
 
     def close(self) -> None:
         pass

@@ -161,16 +161,24 @@ class Processes(Executor):
         return out
 
     def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
+        self.submit(obs, inboxes)
+        return self.collect()
+
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+        """Write every live agent's frame; the agents think while the caller goes on."""
         self.failures = []
-        live = [i for i in range(len(self.specs)) if self.active[i]]
-        for i in live:
+        self._live = [i for i in range(len(self.specs)) if self.active[i]]
+        for i in self._live:
             data = encode(["step", obs[i], inboxes[i]])
             try:
                 self.conns[i].send_bytes(data)
                 self.bytes_sent += len(data)
             except (BrokenPipeError, OSError):
                 pass  # the sentinel reports the death
-        replies = self._collect(live, self.timeout)
+
+    def collect(self) -> list[Decision | None]:
+        """Read the answers to the frames of the last ``submit``, in agent order."""
+        replies = self._collect(self._live, self.timeout)
         out: list[Decision | None] = [None] * len(self.specs)
         for i, frame in replies.items():
             if frame is None:

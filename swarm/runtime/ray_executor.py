@@ -152,11 +152,20 @@ class RayExecutor(Executor):
         return out
 
     def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
+        self.submit(obs, inboxes)
+        return self.collect()
+
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+        """Send every actor its agents' frames (remote calls: they run while the caller goes on)."""
         self.failures = []
-        refs = []
+        self._refs = []
         for actor, chunk in zip(self.actors, self.chunks):
             items = [[obs[i], inboxes[i]] if self.active[i] else None for i in chunk]
-            refs.append(actor.step.remote(encode(items)))
+            self._refs.append(actor.step.remote(encode(items)))
+
+    def collect(self) -> list[Decision | None]:
+        """The decisions of the last ``submit``."""
+        refs, self._refs = self._refs, []
         out: list[Decision | None] = [None] * len(self.specs)
         for chunk, data in zip(self.chunks, self._gather(refs)):
             if data is None:

@@ -14,12 +14,18 @@ Layout of a run folder::
     summary.json       written at the end: status, steps, metrics' final/mean/max
 
 ``load_run(path)`` concatenates the chunks into a :class:`RunData`.
+
+One folder holds one run. A RunLog refuses to start in a folder that already holds one (any of
+the files above): :class:`RunFolderError`, naming the folder. ``overwrite=True`` deletes the
+previous run's files first (those files only, and ``plots/`` made from them: anything else in
+the folder stays). ``new_run_folder`` makes a fresh, unique folder for a default run.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,15 +36,78 @@ import numpy as np
 from swarm.config import dump_yaml
 
 
+RUN_FILES = ("config.yaml", "meta.json", "events.jsonl", "summary.json", "chunks")
+DERIVED = ("plots",)  # made from a run by ``swarm plot``: stale once the run is replaced
+
+
+class RunFolderError(FileExistsError):
+    """The folder already holds a run; writing into it would mix two runs."""
+
+
+def run_files(folder: str | Path) -> list[str]:
+    """Names of the run files already in ``folder`` (empty when it is free for a new run); a
+    leftover temporary file (``meta.json.tmp`` of a killed run) counts as its run file."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    names = {p.name for p in folder.iterdir()}
+    found = [n for n in RUN_FILES if n in names or f"{n}.tmp" in names]
+    if "chunks" in found and (folder / "chunks").is_dir() and not any((folder / "chunks").iterdir()):
+        found.remove("chunks")  # an empty chunks/ holds nothing
+    return found
+
+
+def claim_run_folder(folder: str | Path, overwrite: bool = False) -> Path:
+    """Make ``folder`` ready for a new run: create it, or check that it holds no run yet.
+
+    Raises :class:`RunFolderError` when it does, unless ``overwrite``: then the previous run's
+    files (and its ``plots/``) are deleted, nothing else."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise RunFolderError(f"{folder} is a file, not a folder")
+    found = run_files(folder)
+    if found and not overwrite:
+        raise RunFolderError(f"{folder} already holds a run ({', '.join(found)})")
+    if found:
+        for name in (*RUN_FILES, *DERIVED):
+            for p in (folder / name, folder / f"{name}.tmp"):
+                if p.is_dir() and not p.is_symlink():
+                    shutil.rmtree(p)
+                elif p.exists() or p.is_symlink():
+                    p.unlink()
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def new_run_folder(root: str | Path, name: str) -> Path:
+    """A new, empty folder ``root/<name>-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``... when that
+    exists), created atomically: two runs started in the same second, even at once in two
+    processes, never share a folder."""
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    base = f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    n = 1
+    while True:
+        folder = root / (base if n == 1 else f"{base}-{n}")
+        try:
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            n += 1
+
+
 def _safe_key(key: str) -> str:
     return "".join(c if c.isalnum() or c == "_" else "_" for c in key)
 
 
 class RunLog:
-    """Observer that writes the run folder (see the module docstring)."""
+    """Observer that writes the run folder (see the module docstring). ``start`` raises
+    :class:`RunFolderError` when the folder already holds a run, unless ``overwrite``."""
 
-    def __init__(self, folder: Path, every: int = 1, flush_every: int = 50, info: bool = True) -> None:
+    def __init__(self, folder: Path, every: int = 1, flush_every: int = 50, info: bool = True,
+                 overwrite: bool = False) -> None:
         self.folder = Path(folder)
+        self.overwrite = overwrite
         self.every = every
         self.flush_every = flush_every
         self.with_info = info
@@ -49,7 +118,7 @@ class RunLog:
         self._info_warned: set[str] = set()
 
     def start(self, sim) -> None:
-        self.folder.mkdir(parents=True, exist_ok=True)
+        claim_run_folder(self.folder, self.overwrite)
         (self.folder / "chunks").mkdir(exist_ok=True)
         sc = sim.scenario
         self.sc = sc
@@ -64,7 +133,7 @@ class RunLog:
             "metrics": list(sc.metrics), "started": time.time(),
         }
         self._write_text("meta.json", json.dumps(meta, indent=1))
-        self.events = open(self.folder / "events.jsonl", "a", buffering=1)
+        self.events = open(self.folder / "events.jsonl", "x", buffering=1)  # never into an old one
         # the initial state, as step -1
         self._row(-1, sim.world, sim.graph(), None, sim.actions, None, {})
 

@@ -12,7 +12,9 @@
 
 :class:`Simulation` builds everything from a validated scenario and runs that loop; ``step`` is
 ``finish(decide())``: ``decide`` runs the first four lines, ``finish`` the last three (the
-PettingZoo env puts its learners' actions in between). Seeds: one
+PettingZoo env puts its learners' actions in between). ``decide`` builds graph_k while the agents
+think (``executor.submit`` ... ``executor.collect``): it depends on world_k only, so the values are
+those of the loop above. Seeds: one
 scenario seed gives independent streams for the initial poses, the sensors' noise, the link
 model and each agent, so the same scenario and seed give the same trajectories, to the bit, on
 every executor.
@@ -199,11 +201,17 @@ class Simulation:
         return self.finish(self.decide())
 
     def decide(self) -> "Pending":
-        """First half of a tick: graph, observations, inboxes and every agent's decision."""
-        graph = self.graph()
+        """First half of a tick: graph, observations, inboxes and every agent's decision.
+
+        The graph of step k depends on world_k alone and no agent reads it, so it is built while
+        the agents think (between ``submit`` and ``collect``): the same values as building it
+        first, with the coordinator's work overlapped with the agents' on the parallel executors.
+        """
         obs, truths = self.sensing.observe(self.world, self.sensing_rng)
         inbox = self.router.deliver(self.k)
-        decisions = self.executor.step(obs, inbox)
+        self.executor.submit(obs, inbox)
+        graph = self.graph()
+        decisions = self.executor.collect()
         events = self._handle_failures()
         return Pending(self.k, graph, obs, inbox, truths, decisions, events)
 

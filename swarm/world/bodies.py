@@ -52,7 +52,12 @@ class BodyModel:
         raise NotImplementedError
 
     def clip(self, u: np.ndarray) -> np.ndarray:
-        return np.clip(np.nan_to_num(u, nan=0.0), self.action_low, self.action_high)
+        """Actions within the limits; NaN reads as 0 (the limits are read once: params are fixed)."""
+        bounds = self.__dict__.get("_bounds")
+        if bounds is None:
+            bounds = self._bounds = (self.action_low, self.action_high)
+        u = np.asarray(u, dtype=float)
+        return np.clip(np.where(np.isnan(u), 0.0, u), *bounds)
 
     def initial_state(self, poses: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -72,7 +77,19 @@ class BodyModel:
 
 
 def _planar_pose(x: np.ndarray, z: float = 0.0) -> np.ndarray:
-    return make_T(rot_z(x[:, 2]), np.stack([x[:, 0], x[:, 1], np.full(len(x), z)], -1))
+    c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
+    T = np.zeros((len(x), 4, 4))
+    T[:, 0, 0], T[:, 0, 1], T[:, 1, 0], T[:, 1, 1] = c, -s, s, c
+    T[:, 2, 2] = T[:, 3, 3] = 1.0
+    T[:, 0, 3], T[:, 1, 3], T[:, 2, 3] = x[:, 0], x[:, 1], z
+    return T
+
+
+def _planar_position(x: np.ndarray, z: float = 0.0) -> np.ndarray:
+    p = np.empty((len(x), 3))
+    p[:, :2] = x[:, :2]
+    p[:, 2] = z
+    return p
 
 
 def unicycle_step(x: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float) -> np.ndarray:
@@ -122,6 +139,9 @@ class Unicycle(BodyModel):
     def pose(self, x: np.ndarray) -> np.ndarray:
         return _planar_pose(x)
 
+    def position(self, x: np.ndarray) -> np.ndarray:
+        return _planar_position(x)
+
 
 class DiffDrive(BodyModel):
     """Differential drive from wheel speeds (rad/s): action (omega_l, omega_r).
@@ -168,6 +188,9 @@ class DiffDrive(BodyModel):
 
     def pose(self, x: np.ndarray) -> np.ndarray:
         return _planar_pose(x)
+
+    def position(self, x: np.ndarray) -> np.ndarray:
+        return _planar_position(x)
 
 
 class Quadrotor(BodyModel):

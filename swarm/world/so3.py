@@ -42,9 +42,13 @@ def orthonormalise(R: np.ndarray) -> np.ndarray:
 
 def rot_z(yaw: np.ndarray) -> np.ndarray:
     """Rotation about +z by yaw (..., ) -> (..., 3, 3)."""
+    yaw = np.asarray(yaw, dtype=float)
     c, s = np.cos(yaw), np.sin(yaw)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    R = np.zeros(yaw.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1] = c, -s
+    R[..., 1, 0], R[..., 1, 1] = s, c
+    R[..., 2, 2] = 1.0
+    return R
 
 
 def rpy_to_R(rpy: np.ndarray) -> np.ndarray:

@@ -9,7 +9,8 @@ from hypothesis.extra.numpy import arrays
 
 from comms.graph import CommGraph
 
-positions = st.integers(1, 30).flatmap(
+# up to 100 robots: both the dense path (<= 64) and the k-d tree path are checked
+positions = st.integers(1, 100).flatmap(
     lambda n: arrays(np.float64, (n, 3), elements=st.floats(-5, 5, allow_nan=False, width=32)))
 
 
@@ -44,3 +45,14 @@ def test_graph_switches_as_robots_move_and_inactive_agents_drop_out():
     g2 = CommGraph.from_positions(pos, 1.2, active=np.array([True, False, True]))
     assert len(g2.edges) == 0
     assert isinstance(g.to_networkx(), nx.Graph)
+
+
+def test_dense_and_tree_paths_agree_on_either_side_of_the_switch():
+    from comms import graph as graph_module
+
+    rng = np.random.default_rng(3)
+    for n in (graph_module._DENSE_MAX, graph_module._DENSE_MAX + 1, 150):
+        pos = rng.uniform(-4, 4, (n, 3))
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+        expect = sorted((i, j) for i in range(n) for j in range(i + 1, n) if d[i, j] <= 2.0)
+        assert CommGraph.from_positions(pos, 2.0).edges.tolist() == [list(e) for e in expect]

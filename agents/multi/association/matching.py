@@ -8,7 +8,8 @@ maximum error cut uses.
 
 The matcher is mutual nearest neighbours in descriptor space (L2), with an absolute distance
 gate ``max_dist`` and a symmetric Lowe ratio test (the best distance must be below ``ratio``
-times the second best, both along the row and along the column). It makes real mistakes: a
+times the second best, both along the row and along the column): the project's one matcher,
+:func:`agents.vision.features.match_descriptors`, on "gram" distances. It makes real mistakes: a
 feature whose landmark the neighbour does not see can still find a mutual nearest neighbour under
 the gate (a spurious link), and noise can swap close descriptors.
 
@@ -22,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from agents.vision import features
 
 
 @dataclass(frozen=True)
@@ -44,43 +47,27 @@ class PairLinks:
 
 
 def descriptor_distances(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
-    """Pairwise L2 distances (m1, m2) in float64."""
-    a = np.asarray(d1, dtype=np.float64)
-    b = np.asarray(d2, dtype=np.float64)
-    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
-        raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
-    sq = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * (a @ b.T)
-    return np.sqrt(np.maximum(sq, 0.0))
+    """Pairwise L2 distances (m1, m2) in float64 (one matrix product: the "gram" method of
+    :func:`agents.vision.features.descriptor_distances`)."""
+    return features.descriptor_distances(d1, d2, "gram")
 
 
 def match_pair(d_lo: np.ndarray, d_hi: np.ndarray, max_dist: float, ratio: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mutual nearest neighbours between two descriptor sets; returns (idx_lo, idx_hi, dist).
 
-    ``ratio`` in (0, 1]: 1 disables the ratio test. Call it with the lower robot's set first.
+    Kept when dist < ``max_dist`` and, for ``ratio`` < 1, dist < ratio * the second-best distance
+    of the row and of the column. ``ratio`` in (0, 1]: 1 disables the ratio test. Call it with
+    the lower robot's set first.
     """
     if not max_dist > 0:
         raise ValueError(f"max_dist: expected a number > 0, got {max_dist!r}")
     if not 0 < ratio <= 1:
         raise ValueError(f"ratio: expected a number in (0, 1], got {ratio!r}")
-    empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    if len(d_lo) == 0 or len(d_hi) == 0:
-        return empty
-    D = descriptor_distances(d_lo, d_hi)
-    best_col = np.argmin(D, axis=1)
-    best_row = np.argmin(D, axis=0)
-    rows = np.arange(D.shape[0])
-    mutual = best_row[best_col] == rows
-    dist = D[rows, best_col]
-    keep = mutual & (dist < max_dist)
-    if ratio < 1.0:
-        if D.shape[1] > 1:
-            second_r = np.partition(D, 1, axis=1)[:, 1]
-            keep &= dist < ratio * second_r
-        if D.shape[0] > 1:
-            second_c = np.partition(D, 1, axis=0)[1, :]
-            keep &= dist < ratio * second_c[best_col]
-    i = rows[keep]
-    return i.astype(np.int64), best_col[keep].astype(np.int64), dist[keep]
+    m = features.match_descriptors(
+        d_lo, d_hi, metric="gram", mutual=True, ratio=None if ratio == 1.0 else ratio, ratio_both=True,
+        max_distance=np.nextafter(float(max_dist), -np.inf),  # the strict gate dist < max_dist
+    )
+    return m.idx1, m.idx2, m.distance
 
 
 def local_links(me: int, d_me: np.ndarray, other: int, d_other: np.ndarray, max_dist: float, ratio: float = 1.0) -> PairLinks:

@@ -7,26 +7,24 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for, pyplot
+from swarm.viz.figures._servo import behaviour_groups, figures_for, image_tracks, mark_switches, switch_times
+from swarm.viz.plots import pyplot
 
 
-def _group(run: RunData, behaviour: str) -> tuple[str, int, int, dict]:
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    for g, m in zip(cfg["agents"], run.meta["groups"]):
-        if g["behaviour"] == behaviour:
-            return m["name"], m["offset"], m["count"], cfg
-    raise KeyError(behaviour)
+def _group(run: RunData, behaviour: str) -> tuple[str, int, int, dict, dict]:
+    """(group name, offset, count, run config, group config) of the first group running it."""
+    cfg, groups = behaviour_groups(run, behaviour)
+    if not groups:
+        raise KeyError(behaviour)
+    gcfg, m = groups[0]
+    return m["name"], m["offset"], m["count"], cfg, gcfg
 
 
 def _switches(ax, t: np.ndarray, step: np.ndarray, colour="k") -> None:
-    """Vertical lines where the law's step (or key index) changes."""
-    s = np.nan_to_num(step, nan=-1)
-    for i in np.flatnonzero(np.diff(s) != 0) + 1:
-        if s[i - 1] >= 0:
-            ax.axvline(t[i], color=colour, lw=0.6, ls=":", alpha=0.7)
+    """Vertical lines where the law's step (or key index) changes (not from the initial NaN)."""
+    mark_switches(ax, switch_times(t, step, after_nan=False), color=colour, alpha=0.7)
 
 
 def _plane_targets(ax, cfg: dict) -> None:
@@ -44,11 +42,11 @@ def _save(fig, out: Path, name: str) -> Path:
     return p
 
 
+@figures_for("servo_fov_3step", "servo_fov_5step")
 def _fov(run: RunData, out: Path, behaviour: str) -> list[Path]:
     plt = pyplot()
-    name, off, cnt, cfg = _group(run, behaviour)
+    name, off, cnt, cfg, gcfg = _group(run, behaviour)
     t, s, a = run["t"], run.states(name), run[f"action_{name}"]
-    gcfg = next(g for g in cfg["agents"] if g["behaviour"] == behaviour)
     goal = gcfg["goal"]["pose"]
     cmap = plt.get_cmap("tab10")
     paths = []
@@ -108,37 +106,16 @@ def _image_tracks(run: RunData, out: Path, behaviour: str, off: int, cnt: int, g
     fig, axes = plt.subplots(1, cnt, figsize=(4.2 * cnt, 3.4), squeeze=False)
     for j in range(cnt):
         ax = axes[0, j]
-        tr = uv[:, off + j]
-        for f in range(tr.shape[1]):
-            ax.plot(tr[:, f, 0], tr[:, f, 1], "-", lw=0.6, color="tab:blue")
-            ok = np.flatnonzero(np.isfinite(tr[:, f, 0]))
-            if len(ok):
-                ax.plot(*tr[ok[0], f], "o", ms=2.5, color="tab:gray")
-                ax.plot(*tr[ok[-1], f], "x", ms=4, color="tab:red")
-        ax.add_patch(plt.Rectangle((0, 0), cam["width"], cam["height"], fill=False, color="k"))
-        ax.set_xlim(-40, cam["width"] + 40)
-        ax.set_ylim(cam["height"] + 40, -40)
-        ax.set_aspect("equal")
+        image_tracks(ax, uv[:, off + j], cam)
         ax.set_title(f"robot {j}: target points in the image", fontsize=9)
     fig.suptitle(f"{behaviour}: image trajectories (o start, x end; frame = image border)")
     return _save(fig, out, f"{behaviour}_image.png")
 
 
-@figure_for("servo_fov_3step")
-def fig_fov3(run: RunData, out: Path) -> list[Path]:
-    return _fov(run, out, "servo_fov_3step")
-
-
-@figure_for("servo_fov_5step")
-def fig_fov5(run: RunData, out: Path) -> list[Path]:
-    return _fov(run, out, "servo_fov_5step")
-
-
-@figure_for("visual_memory_nav")
-def fig_visual_memory(run: RunData, out: Path) -> list[Path]:
+@figures_for("visual_memory_nav")
+def fig_visual_memory(run: RunData, out: Path, behaviour: str) -> list[Path]:
     plt = pyplot()
-    name, off, cnt, cfg = _group(run, "visual_memory_nav")
-    gcfg = next(g for g in cfg["agents"] if g["behaviour"] == "visual_memory_nav")
+    name, off, cnt, cfg, gcfg = _group(run, behaviour)
     keys = np.asarray(gcfg["goal"]["path"], float)
     t, s, a = run["t"], run.states(name), run[f"action_{name}"]
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -179,10 +156,10 @@ def fig_visual_memory(run: RunData, out: Path) -> list[Path]:
     return [p1, _save(fig, out, "visual_memory_nav_epipoles.png")]
 
 
+@figures_for("ibvs", "pbvs")
 def _six_dof(run: RunData, out: Path, behaviour: str) -> list[Path]:
     plt = pyplot()
-    name, off, cnt, cfg = _group(run, behaviour)
-    gcfg = next(g for g in cfg["agents"] if g["behaviour"] == behaviour)
+    name, off, cnt, cfg, gcfg = _group(run, behaviour)
     t, s = run["t"], run.states(name)
     fig = plt.figure(figsize=(12, 7))
     ax3 = fig.add_subplot(2, 2, 1, projection="3d")
@@ -210,27 +187,7 @@ def _six_dof(run: RunData, out: Path, behaviour: str) -> list[Path]:
     axT.grid(alpha=0.3)
     axI = fig.add_subplot(2, 2, 3)
     cam = gcfg["sensors"][gcfg["params"].get("camera", "camera")]
-    tr = run["info_uv"][:, off]
-    for f in range(tr.shape[1]):
-        axI.plot(tr[:, f, 0], tr[:, f, 1], lw=0.7, color="tab:blue")
-        ok = np.flatnonzero(np.isfinite(tr[:, f, 0]))
-        if len(ok):
-            axI.plot(*tr[ok[0], f], "o", ms=2.5, color="tab:gray")
-            axI.plot(*tr[ok[-1], f], "x", ms=4, color="tab:red")
-    axI.add_patch(plt.Rectangle((0, 0), cam["width"], cam["height"], fill=False, color="k"))
-    axI.set_xlim(-40, cam["width"] + 40)
-    axI.set_ylim(cam["height"] + 40, -40)
-    axI.set_aspect("equal")
+    image_tracks(axI, run["info_uv"][:, off], cam, lw=0.7)
     axI.set_title("image trajectories of the target points (o start, x end)", fontsize=9)
     fig.suptitle(f"{behaviour}")
     return [_save(fig, out, f"{behaviour}_servo.png")]
-
-
-@figure_for("ibvs")
-def fig_ibvs(run: RunData, out: Path) -> list[Path]:
-    return _six_dof(run, out, "ibvs")
-
-
-@figure_for("pbvs")
-def fig_pbvs(run: RunData, out: Path) -> list[Path]:
-    return _six_dof(run, out, "pbvs")

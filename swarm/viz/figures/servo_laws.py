@@ -7,10 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for, pyplot
+from swarm.viz.figures._servo import behaviour_groups, figures_for, mark_switches, switch_times
+from swarm.viz.plots import pyplot
 
 # visual quantities per law: (panel title, [(info key, desired key or None, label)])
 PANELS: dict[str, list[tuple[str, list[tuple[str, str | None, str]]]]] = {
@@ -35,34 +35,20 @@ PANELS: dict[str, list[tuple[str, list[tuple[str, str | None, str]]]]] = {
 SCALE = {("servo_epipole_homography", "h13"): 0.01, ("servo_epipole_homography", "h13_d"): 0.01}
 
 
-def _groups_with(run: RunData, behaviour: str) -> list[tuple[dict, dict]]:
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    out = []
-    for gcfg, g in zip(cfg["agents"], run.meta["groups"]):
-        if gcfg["behaviour"] == behaviour:
-            out.append((gcfg, g))
-    return out
-
-
-def _switch_times(t: np.ndarray, mode: np.ndarray) -> np.ndarray:
-    m = np.nan_to_num(mode, nan=-1.0)
-    idx = np.flatnonzero(np.diff(m) != 0) + 1
-    return t[idx]
-
-
+@figures_for(*PANELS)
 def servo_figure(run: RunData, out: Path, behaviour: str) -> list[Path]:
     from agents.servo._ground import MODE_NAMES
 
     plt = pyplot()
     paths = []
     t = run["t"]
-    for gcfg, g in _groups_with(run, behaviour):
+    for gcfg, g in behaviour_groups(run, behaviour)[1]:
         for j in range(g["count"]):
             i = g["offset"] + j
             fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
             key = lambda k: run.arrays.get(f"info_{k}")  # noqa: E731
             mode = key("mode")
-            sw = _switch_times(t, mode[:, i]) if mode is not None else np.zeros(0)
+            sw = switch_times(t, mode[:, i]) if mode is not None else np.zeros(0)
             for ax, (title, series) in zip(axes[0, :2], PANELS[behaviour]):
                 for k, kd, label in series:
                     a = key(k)
@@ -100,8 +86,7 @@ def servo_figure(run: RunData, out: Path, behaviour: str) -> list[Path]:
                 ax.set_yticks(used, [MODE_NAMES.get(m, str(m)) for m in used], fontsize=7)
             ax.set_title("controller mode")
             for a in axes[1, :2].tolist() + axes[0, :2].tolist() + [axes[1, 2]]:
-                for ts in sw:
-                    a.axvline(ts, color="grey", lw=0.6, ls=":")
+                mark_switches(a, sw, color="grey")
                 a.set_xlabel("t [s]")
                 a.grid(alpha=0.3)
             axes[0, 2].grid(alpha=0.3)
@@ -112,23 +97,3 @@ def servo_figure(run: RunData, out: Path, behaviour: str) -> list[Path]:
             plt.close(fig)
             paths.append(p)
     return paths
-
-
-@figure_for("servo_epipolar")
-def epipolar_figure(run: RunData, out: Path) -> list[Path]:
-    return servo_figure(run, out, "servo_epipolar")
-
-
-@figure_for("servo_homography")
-def homography_figure(run: RunData, out: Path) -> list[Path]:
-    return servo_figure(run, out, "servo_homography")
-
-
-@figure_for("servo_epipole_homography")
-def epipole_homography_figure(run: RunData, out: Path) -> list[Path]:
-    return servo_figure(run, out, "servo_epipole_homography")
-
-
-@figure_for("servo_trifocal")
-def trifocal_figure(run: RunData, out: Path) -> list[Path]:
-    return servo_figure(run, out, "servo_trifocal")

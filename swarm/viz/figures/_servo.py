@@ -1,0 +1,74 @@
+"""What the servo figures (servo_laws.py: ground-robot laws; servo_fov.py: servo_b laws) share.
+
+* :func:`figures_for`: one figure function registered for several behaviours, called with the
+  behaviour's name (instead of one ``@figure_for`` wrapper per behaviour).
+* :func:`behaviour_groups`: the run's agent groups that run a behaviour, with their config.
+* :func:`switch_times` / :func:`mark_switches`: the instants where a logged mode (law step, key
+  image, controller mode) changes, drawn as dotted vertical lines.
+* :func:`image_tracks`: image-plane trajectories of the tracked points inside the image border.
+
+No ``@figure_for`` here: discovery imports this module and finds nothing to register.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import yaml
+
+from swarm.runtime.runlog import RunData
+from swarm.viz.plots import figure_for
+
+
+def figures_for(*behaviours: str) -> Callable:
+    """Register ``fn(run, out, behaviour)`` as the figure function of each behaviour."""
+
+    def deco(fn: Callable[[RunData, Path, str], list[Path]]) -> Callable[[RunData, Path, str], list[Path]]:
+        for b in behaviours:
+            figure_for(b)(partial(fn, behaviour=b))
+        return fn
+
+    return deco
+
+
+def behaviour_groups(run: RunData, behaviour: str) -> tuple[dict, list[tuple[dict, dict]]]:
+    """(the run's config, [(group config, meta group {name, offset, count, ...})]) of the
+    groups that run ``behaviour``, in the config's order."""
+    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
+    return cfg, [(g, m) for g, m in zip(cfg["agents"], run.meta["groups"]) if g["behaviour"] == behaviour]
+
+
+def switch_times(t: np.ndarray, mode: np.ndarray, after_nan: bool = True) -> np.ndarray:
+    """Times t[i] where ``mode`` changes (NaN counts as a value of its own); ``after_nan=False``
+    leaves out the changes from NaN (the first logged value after the initial row)."""
+    m = np.nan_to_num(mode, nan=-1.0)
+    idx = np.flatnonzero(np.diff(m) != 0) + 1
+    if not after_nan:
+        idx = idx[m[idx - 1] >= 0]
+    return t[idx]
+
+
+def mark_switches(ax, times: np.ndarray, **style) -> None:
+    """Dotted vertical lines at ``times`` (matplotlib ``axvline`` style on top of the default)."""
+    for ts in times:
+        ax.axvline(ts, **{"lw": 0.6, "ls": ":", **style})
+
+
+def image_tracks(ax, tr: np.ndarray, cam: dict, lw: float = 0.6, margin: float = 40) -> None:
+    """Trajectories ``tr`` (n, points, 2) in pixels, NaN where unseen: o the first sighting,
+    x the last, the image border ``cam`` (width, height) as a frame, v axis down."""
+    from matplotlib.patches import Rectangle
+
+    for f in range(tr.shape[1]):
+        ax.plot(tr[:, f, 0], tr[:, f, 1], "-", lw=lw, color="tab:blue")
+        ok = np.flatnonzero(np.isfinite(tr[:, f, 0]))
+        if len(ok):
+            ax.plot(*tr[ok[0], f], "o", ms=2.5, color="tab:gray")
+            ax.plot(*tr[ok[-1], f], "x", ms=4, color="tab:red")
+    ax.add_patch(Rectangle((0, 0), cam["width"], cam["height"], fill=False, color="k"))
+    ax.set_xlim(-margin, cam["width"] + margin)
+    ax.set_ylim(cam["height"] + margin, -margin)
+    ax.set_aspect("equal")
