@@ -13,6 +13,7 @@ Example::
 
 from __future__ import annotations
 
+import builtins
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -55,9 +56,12 @@ class CommGraph:
             np.fill_diagonal(close, False)
             if active is not None:
                 close &= active[:, None] & active[None, :]
-            i, j = np.nonzero(np.triu(close, 1))
-            nbrs = tuple(np.flatnonzero(row) for row in close)
-            return CommGraph(n=n, edges=np.stack([i, j], -1).astype(np.int64), range=range, _nbrs=nbrs)
+            r, c = np.nonzero(close)  # row-major: by row, then column
+            bounds = np.searchsorted(r, np.arange(n + 1)).tolist()
+            nbrs = tuple(c[bounds[i] : bounds[i + 1]] for i in builtins.range(n))
+            upper = r < c
+            edges = np.stack([r[upper], c[upper]], -1).astype(np.int64)
+            return CommGraph(n=n, edges=edges, range=range, _nbrs=nbrs)
         else:
             edges = cKDTree(pos).query_pairs(range, output_type="ndarray").astype(np.int64)
         if active is not None and len(edges):

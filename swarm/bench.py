@@ -66,11 +66,10 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
     for n in (8, 32):
         sim = _consensus(n, "processes")
         ex = sim.executor
-        rate = _rate(sim.step, 1.0 if quick else 3.0)
-        steps = max(sim.k, 1)
-        up = ex.bytes_sent / steps / n
-        down = ex.bytes_received / steps / n
-        sim.close()
+        for _ in range(50):  # warm up, and learn the frame sizes the floor must exchange
+            sim.step()
+        up = ex.bytes_sent / sim.k / n
+        down = ex.bytes_received / sim.k / n
         ctx = mp.get_context("spawn")
         pairs = [ctx.Pipe() for _ in range(n)]
         procs = [ctx.Process(target=echo_worker, args=(c, int(down)), daemon=True) for _, c in pairs]
@@ -85,7 +84,9 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
             for c in conns:
                 c.recv_bytes()
 
-        floor = _rate(lockstep, 1.0 if quick else 3.0)
+        # in alternation, best of each: load from elsewhere on the machine hits both alike
+        rate, floor = _compare(sim.step, lockstep, 2.0 if quick else 8.0)
+        sim.close()
         for c in conns:
             c.send_bytes(b"stop")
         for p in procs:

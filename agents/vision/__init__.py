@@ -3,7 +3,8 @@
 Modules (one topic each):
 
 - ``camera_geometry``: K, skew, poses (T_a_b), projection, Hartley normalisation, deck-frame poses.
-- ``features``: Harris, LSD lines, SIFT/ORB(/AKAZE), matching with distances; SURF gives a clear error.
+- ``features``: Harris, LSD lines, SIFT/ORB(/AKAZE), the one descriptor matcher (mutual nearest
+  neighbour, ratio test, distance gate) and its distances; SURF gives a clear error.
 - ``fundamental``: own normalised 8-point, robust F (RANSAC/MAGSAC), epipoles.
 - ``essential``: E from pose/F, calibrated 8-point, decomposition and cheirality.
 - ``homography``: H from pose, DLT (8-unknown and SVD), robust H, planar-motion form of 000,
@@ -29,9 +30,11 @@ from agents.vision.camera_geometry import (
 from agents.vision.essential import decompose_essential, essential_from_pose, recover_pose_from_essential
 from agents.vision.features import (
     FeatureUnavailableError,
+    descriptor_distances,
     detect_and_describe,
     detect_line_segments,
     harris_corners,
+    match_descriptors,
     match_features,
     matched_points,
 )
@@ -59,11 +62,10 @@ from agents.vision.trifocal1d import (
 from agents.vision.trifocal2d import estimate_trifocal2d_linear, trifocal2d_from_cameras
 
 __all__ = [
-    "FeatureUnavailableError",
-    "KalmanFilter",
     "bearings_from_world",
     "decompose_essential",
     "decompose_homography",
+    "descriptor_distances",
     "detect_and_describe",
     "detect_line_segments",
     "detect_target",
@@ -76,13 +78,16 @@ __all__ = [
     "estimate_trifocal1d_calibrated",
     "estimate_trifocal1d_linear",
     "estimate_trifocal2d_linear",
+    "FeatureUnavailableError",
     "fundamental_from_pose",
     "harris_corners",
     "homography_dlt",
     "homography_from_pose",
     "intrinsics",
+    "KalmanFilter",
     "locate_stereo_target",
     "look_at",
+    "match_descriptors",
     "match_features",
     "matched_points",
     "planar_motion_from_homography",

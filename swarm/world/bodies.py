@@ -100,6 +100,9 @@ def unicycle_step(x: np.ndarray, v: np.ndarray, w: np.ndarray, dt: float) -> np.
     th = x[:, 2]
     th1 = th + w * dt
     small = np.abs(w * dt) < 1e-9
+    if not small.any():  # the usual case: the arc formula alone (the same values as below)
+        return np.stack([x[:, 0] + v / w * (np.sin(th1) - np.sin(th)), x[:, 1] - v / w * (np.cos(th1) - np.cos(th)),
+                         wrap(th1)], -1)
     w_safe = np.where(small, 1.0, w)
     dx = np.where(small, v * dt * np.cos(th + 0.5 * w * dt), v / w_safe * (np.sin(th1) - np.sin(th)))
     dy = np.where(small, v * dt * np.sin(th + 0.5 * w * dt), -v / w_safe * (np.cos(th1) - np.cos(th)))
