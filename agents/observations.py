@@ -35,10 +35,17 @@ class CameraReading(Record):
 
 class BearingReading(Record):
     """1D (omnidirectional) camera: bearing angles (N,) in rad, counter-clockwise from the optical
-    axis (the robot's heading), in (-pi, pi]; descriptors (N, D)."""
+    axis (the robot's heading), in (-pi, pi]; descriptors (N, D).
+
+    ``image``: the rendered panorama (uint8 BGR (H, W, 3)) when the sensor has ``render: true``,
+    else None. Cylindrical projection: column u = (pi - beta) W / (2 pi) - 0.5 (mod W) for a
+    bearing beta, i.e. the column grows clockwise and the heading is the centre column
+    (swarm.sensing.render, "omnidirectional camera"); row = elevation, growing downwards.
+    """
 
     bearings: np.ndarray
     desc: np.ndarray
+    image: np.ndarray | None = None
 
 
 class StereoReading(Record):

@@ -3,8 +3,10 @@
 with 0.5 px Gaussian pixel noise on the synthetic features, and with features extracted by SIFT
 from rendered images (agents.vision.features on CameraReading.image, render: true).
 
-For the trifocal law (bearing sensor, no omnidirectional renderer) 0.5 px of a 1024 px panorama is
-0.5 * 2 pi / 1024 = 0.0031 rad of bearing noise.
+For the trifocal law (bearing sensor) the 0.5 px condition is 0.5 px of a 1024 px panorama, i.e.
+0.5 * 2 pi / 1024 = 0.0031 rad of bearing noise; its rendered+SIFT condition renders 1024 x 192 px
+panoramas (swarm.sensing.render.render_panorama, cylindrical) of the scenario's textured walls and
+matches SIFT features across the initial, current and target views (agents/servo/_omni_features.py).
 
     python benchmarks/bench_servo_laws.py               # full table (several minutes)
     python benchmarks/bench_servo_laws.py --quick       # one pose per law
@@ -34,7 +36,9 @@ STEPS = {"servo_epipolar": 400, "servo_homography": 400, "servo_epipole_homograp
 
 def conditions(law: str) -> dict[str, tuple[str, ...]]:
     if law == "servo_trifocal":
-        return {"noise-free": (), "0.5 px": ("agents[0].sensors.bearing.noise=0.0031",)}
+        return {"noise-free": (), "0.5 px": ("agents[0].sensors.bearing.noise=0.0031",),
+                "rendered+SIFT": ("agents[0].sensors.bearing.render=true", "agents[0].params.features=image",
+                                  "agents[0].sensors.bearing.image_noise=2.0")}
     return {
         "noise-free": (),
         "0.5 px": ("agents[0].sensors.camera.noise_px=0.5",),

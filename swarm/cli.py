@@ -115,6 +115,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         sim.run(progress=(lambda k: bar.update(1)) if bar else None)
     except AgentStartError as e:
         sim.close("agent_failed")
+        if not args.out and not any(out.iterdir()):
+            out.rmdir()  # the default folder made for a run that never started
         raise UserError(str(e)) from None
     except AgentFailed as e:
         print(f"swarm: agent failure: {e}", file=sys.stderr)

@@ -47,9 +47,33 @@ Orientation step (t > tau): T122dot = -T112 w; the slide's w = k_w T122/T112 mak
 exponentially, i.e. phi2 -> n pi; ``orientation_error`` uses atan2(T122, -T112) = phi2 so that n = 0.
 
 Near the goal position the current and target centres coincide and, as at the start, the linear
-estimate loses rank (only part of T is constrained), so with noise single estimates become
-outliers; an estimate whose direction differs from the previous one (|cos| < ``min_consistency``
-between the two 8-vectors) is rejected and the previous tensor is kept.
+estimate loses rank: at C2 = C3 the table gives T_ijk = a_i B_jk, a = (ty1, -tx1), B = [[s2, -c2],
+[c2, s2]], and every a' (x) B satisfies the triplets (a 2D null space). With noise the plain
+estimate (the smallest singular vector) then wanders in it: the tensor's a part drifts, T122/T112
+crosses 0/0 (the robot turns by pi) and the sign of xi1's response to v can flip (the robot drives
+away). Three measures, each tested (tests/servo/test_trifocal_law.py):
+
+* ``estimate_with_prior``: the tensor is (S + prior e8 I)^-1 t_prev (S = A^T A / N of the design
+  matrix, e8 its smallest eigenvalue, i.e. the residual level): one step of shifted inverse
+  iteration from the previous tensor, which takes the directions the data fix from the data and
+  keeps the previous tensor in the near-null space; noise-free (e8 = 0) it is the plain estimate.
+* ``orientation_tracked``: in the orientation step phi2 comes from the rank-1 factor B of the
+  2 x 4 unfolding T_i,(jk), whatever a', up to pi, resolved by continuity with the previous value
+  advanced by the commanded w dt (started from ``orientation_error``).
+* an estimate whose direction differs from the previous one (|cos| < ``min_consistency`` between
+  the two 8-vectors) is rejected and the previous tensor kept, at most ``max_rejected`` times in a
+  row (a tensor kept for ever froze the robot's view of itself: it then drove away).
+
+With 0.0031 rad of bearing noise (0.5 px of 1024) this took the worst of 6 seeds from C from 53 cm
+to 4.3 cm; over poses A-E x seeds 0-15 (80 runs) the worst final errors are 8.8 cm and 0.83 deg,
+most under 3 cm (``prior`` 20; ``prior`` 3 left one of 30 at 49 cm).
+
+Rendered panoramas (``features: image``, agents/servo/_omni_features.py): SIFT keypoints of the
+bearing sensor's panoramas (``render: true``), matched target -> initial, target -> current with
+an initial -> current cycle check, columns converted to bearings (``columns_to_bearings``), then a
+seeded RANSAC on the transfer error into the current view (``ransac_px`` columns); the inlier
+triplets feed ``estimate_with_prior``. The behaviour sees only its own panoramas and its goal
+panorama (AgentSpec.goal_views); a tick without a panorama (``render_every`` > 1) holds the tensor.
 
 Start. At t = 0 the current and initial views coincide and the linear estimate is rank deficient
 (only the part of T symmetric in i, j is constrained), so the robot first drives straight for
@@ -66,6 +90,7 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.servo._ground import ModeLog, clip_action, cosine_decay, deck_bearings, goal_view, match_descriptors, sat
+from agents.servo._omni_features import OmniTriplets, ransac_trifocal
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 from comms.messages import Message
 
@@ -87,6 +112,32 @@ def normalise_tensor(T: np.ndarray, how: str = "T121", previous: np.ndarray | No
     ref = previous if previous is not None else None
     sgn = np.sign(np.sum(Tn * ref)) if ref is not None else np.sign(Tn[0, 1, 0])
     return Tn * (sgn if sgn != 0 else 1.0)
+
+
+def estimate_with_prior(r1: np.ndarray, r2: np.ndarray, r3: np.ndarray, previous: np.ndarray | None,
+                        prior: float) -> np.ndarray:
+    """Linear TT estimate kept continuous where the triplets leave it undetermined.
+
+    With S = A^T A / N (A the linear design matrix of the bearing triplets, unit bearings,
+    agents.vision.trifocal1d) and e8 its smallest eigenvalue (the residual level: 0 without noise,
+    ~ sigma^2 with bearing noise sigma), returns (S + prior e8 I)^-1 t_prev normalised: one step
+    of shifted inverse iteration from the previous tensor. Directions the data fix (eigenvalues
+    >> e8) come from the data; in the near-null space (e.g. current and target centres
+    coinciding, where the plain estimate picks an arbitrary vector of a 2D null space) the
+    previous tensor's components are kept. ``previous`` None or ``prior`` 0: the plain estimate
+    (the smallest eigenvector). Scale and sign as the plain one's (fixed by ``normalise_tensor``).
+    """
+    T0 = estimate_trifocal1d_linear(r1, r2, r3)
+    if previous is None or prior <= 0:
+        return T0
+    r = [np.asarray(x, float) / np.linalg.norm(x, axis=1, keepdims=True) for x in (r1, r2, r3)]
+    A = np.einsum("ni,nj,nk->nijk", *r).reshape(len(r[0]), 8)
+    S = A.T @ A / len(A)
+    e8 = max(float(np.linalg.eigvalsh(S)[0]), 0.0)
+    if e8 <= 1e-15 * np.trace(S):
+        return T0  # noise-free: the plain estimate is exact
+    t = np.linalg.solve(S + prior * e8 * np.eye(8), np.asarray(previous, float).reshape(8))
+    return (t / np.linalg.norm(t)).reshape(2, 2, 2)
 
 
 def consistency(T: np.ndarray, previous: np.ndarray) -> float:
@@ -118,6 +169,23 @@ def orientation_error(T: np.ndarray) -> float:
     instead of the tangent converges to phi2 = 0 from |phi2| > 90 deg too (the tangent's law would
     settle at phi2 = pi there)."""
     return float(np.arctan2(T[0, 1, 1], -T[0, 0, 1]))
+
+
+def orientation_tracked(T: np.ndarray, reference: float) -> float:
+    """phi2 at the position goal, free of the part of T the data leave undetermined there.
+
+    At C2 = C3 (t2 = 0) the table gives T_ijk = a_i B_jk with a = (ty1, -tx1) and B = [[s2, -c2],
+    [c2, s2]] (j, k as rows, columns): the 2 x 4 unfolding T_i,(jk) has rank 1 and so has every
+    tensor a' (x) B, whatever a', that the triplets satisfy there (the 2D null space of the linear
+    estimate). The leading right singular vector gives B up to sign, hence phi2 = atan2(B11 + B22,
+    B21 - B12) up to pi, which is resolved by taking the value nearest ``reference`` (the previous
+    estimate advanced by the commanded w dt). ``orientation_error`` instead divides T122 by T112 =
+    -a1 c2 and breaks when the undetermined a drifts through a1 = 0 (the robot then turns by pi)."""
+    _, _, Vt = np.linalg.svd(np.asarray(T, dtype=float).reshape(2, 4))
+    B = Vt[0].reshape(2, 2)
+    c = float(np.arctan2(B[0, 0] + B[1, 1], B[1, 0] - B[0, 1]))
+    c = reference + np.mod(c - reference + np.pi / 2, np.pi) - np.pi / 2
+    return float(np.arctan2(np.sin(c), np.cos(c)))
 
 
 def triplets(r1, r2, r3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -152,17 +220,27 @@ class TrifocalServo(Behaviour):
         w_max: Pos = 0.6
         normalise: Literal["T121", "norm"] = "norm"
         min_consistency: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.9
+        max_rejected: Annotated[int, msgspec.Meta(ge=0)] = 10   # consecutive rejections, then accept
+        prior: NonNeg = 20.0            # continuity weight of estimate_with_prior (0: plain estimate)
         sensor: str = "bearing"
+        features: Literal["desc", "image"] = "desc"   # image: SIFT on the rendered panoramas
+        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
+        ransac_px: Pos = 2.0            # panorama columns, RANSAC transfer-error threshold
+        ransac_iters: Annotated[int, msgspec.Meta(ge=1)] = 200
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
         self.goal = goal_view(spec, p.sensor, "servo_trifocal", param="sensor")
+        self.omni = OmniTriplets(self.goal.image, ratio=p.ratio) if p.features == "image" else None
         self.initial = None
         self.start: dict | None = None     # t0, xi_ini, phi1
         self.T_prev: np.ndarray | None = None
         self.rejected = 0
+        self.rejected_run = 0
         self.modes = ModeLog()
+        self.phi2: float | None = None      # orientation step: tracked heading error
+        self.w_last = 0.0
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
@@ -170,17 +248,31 @@ class TrifocalServo(Behaviour):
         t = obs.t
         nan = float("nan")
         info = {f"T{i}{j}{k}": nan for i in (1, 2) for j in (1, 2) for k in (1, 2)}
-        info.update(xi1=nan, xi2=nan, xi1_d=nan, xi2_d=nan, detM=nan, phi1=nan)
+        info.update(xi1=nan, xi2=nan, xi1_d=nan, xi2_d=nan, detM=nan, phi1=nan, phi2=nan, triplets=nan, inliers=nan)
         if self.initial is None:
             self.initial = cur
+            if self.omni is not None:
+                self.omni.set_initial(cur.image)
         T = None
         if t >= p.t_start:
             try:
-                r1, r2, r3 = triplets(self.initial, cur, self.goal)
-                T = normalise_tensor(estimate_trifocal1d_linear(r1, r2, r3), p.normalise, self.T_prev)
+                trip = self._triplets(cur, info)
+                if trip is None:  # no panorama this tick (render_every > 1): hold the last tensor
+                    if self.T_prev is None:
+                        raise ValueError("no panorama yet")
+                    T_raw = self.T_prev
+                else:
+                    T_raw = estimate_with_prior(*trip, self.T_prev, p.prior)
+                T = normalise_tensor(T_raw, p.normalise, self.T_prev)
                 if self.T_prev is not None and consistency(T, self.T_prev) < p.min_consistency:
-                    T = self.T_prev  # an outlier estimate: keep the previous tensor
-                    self.rejected += 1
+                    if self.rejected_run < p.max_rejected:
+                        T = self.T_prev  # an outlier estimate: keep the previous tensor
+                        self.rejected += 1
+                        self.rejected_run += 1
+                    else:
+                        self.rejected_run = 0  # the previous tensor is stale: start again from the data
+                else:
+                    self.rejected_run = 0
                 self.T_prev = T
                 if self.start is None:
                     phi1 = p.phi1 if p.phi1 is not None else phi1_from_start(T, p.v_start)
@@ -218,9 +310,29 @@ class TrifocalServo(Behaviour):
                 w = -p.k_w * sat(s2 * (T[1, 1, 1] - T[1, 0, 0]), p.boundary * p.boundary)
                 events = self.modes.set("bounded", t)
         else:
-            w = -p.k_w_orient * orientation_error(T)
+            ref = orientation_error(T) if self.phi2 is None else self.phi2 + self.w_last * self.spec.dt
+            self.phi2 = orientation_tracked(T, ref)
+            w = -p.k_w_orient * self.phi2
+            info["phi2"] = self.phi2
             v = p.k_v * sat(s1, p.boundary)
             events = self.modes.set("orientation", t)
         a = clip_action(float(v), float(w), p.v_max, p.w_max)
+        self.w_last = float(a[1])
         info.update(mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
+
+    def _triplets(self, cur, info: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Bearing vector triplets (initial, current, target): descriptor matches of the
+        BearingReadings, or (``features: image``) SIFT three-view matches of the panoramas, the
+        inliers of a RANSAC on the transfer error (agents.servo._omni_features). None when the
+        current reading carries no panorama."""
+        p = self.params
+        if self.omni is None:
+            return triplets(self.initial, cur, self.goal)
+        if cur.image is None:
+            return None
+        r1, r2, r3 = self.omni.triplets(cur.image)
+        threshold = p.ransac_px * 2.0 * np.pi / self.omni.width
+        _, inl = ransac_trifocal(r1, r2, r3, self.rng, threshold, p.ransac_iters)
+        info.update(triplets=float(len(r1)), inliers=float(inl.sum()))
+        return r1[inl], r2[inl], r3[inl]

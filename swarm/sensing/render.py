@@ -6,6 +6,9 @@ world -> camera, i.e. inv(T_world_camera)), and a per-pixel depth z = (n . p0) /
 (n the plane normal and p0 a plane point in camera coordinates) gives a z-buffer and discards what
 lies behind the camera. Optional Gaussian blur and pixel noise; deterministic for a seed.
 
+``render_panorama`` is the omnidirectional camera (a cylindrical projection, column = azimuth):
+see the section "omnidirectional (panoramic) camera" below for its frame and sign conventions.
+
 Conventions: world x east, y north, z up; T_world_camera 4x4 (camera frame expressed in the
 world, camera frame OpenCV: x right, y down, z forward); images BGR uint8 (H, W, 3); image size
 given as (width, height). A texture pixel (col i, row j) covers
@@ -20,6 +23,7 @@ Example
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -37,6 +41,10 @@ __all__ = [
     "disc_marker",
     "render",
     "render_depth",
+    "panorama_azimuths",
+    "panorama_project",
+    "render_panorama",
+    "render_panorama_depth",
 ]
 
 
@@ -327,4 +335,186 @@ def render_depth(
 ) -> np.ndarray:
     """Depth map z_camera (height, width) in metres (inf where nothing is seen)."""
     _, z = _rasterise(K, image_size, T_world_camera, scene, (0, 0, 0), near)
+    return z
+
+
+# ---------------------------------------------------------------------------------------------
+# omnidirectional (panoramic) camera: a cylindrical projection
+#
+# Source: 000_591438af36df7527.txt, "Visual control - TT based" (the 1D trifocal tensor is computed
+# from synthetic omnidirectional images of 1024x768 px; only the bearing, the column, is used).
+#
+# Camera frame of a panorama (NOT OpenCV's): x = azimuth 0 (the robot's heading), y = azimuth
+# +90 deg (the robot's left), z up, the cylinder's axis. Projection onto a cylinder of radius
+# f = width / (2 pi) px (square pixels at the horizon); pixel centres at integer (u, v):
+#
+#     azimuth beta = atan2(y_c, x_c)   (counter-clockwise from the heading, BearingReading's sign)
+#     u = (pi - beta) width / (2 pi) - 0.5   mod width   (column grows clockwise, i.e. to the
+#                                            right as seen from inside; the heading is at
+#                                            u = width/2 - 0.5, straight behind at the side edges)
+#     v = v0 - f z_c / hypot(x_c, y_c),  v0 = (height - 1) / 2   (row grows downwards)
+#
+# so a vertical line of the world is a column, the horizon the middle row, and the elevation of
+# row v is atan((v0 - v) / f). Rays are (cos beta, sin beta, (v0 - v) / f); the ray parameter is
+# the horizontal range, which is the z-buffer. Textures are sampled from a mip pyramid at the
+# level of each pixel's footprint (range / f metres), so that distant walls do not alias.
+
+
+def panorama_azimuths(width: int) -> np.ndarray:
+    """Azimuth (rad, counter-clockwise from the camera's x axis, in (-pi, pi]) of each column's centre."""
+    u = np.arange(int(width), dtype=float)
+    b = np.pi - 2.0 * np.pi * (u + 0.5) / int(width)
+    return np.where(b <= -np.pi, b + 2.0 * np.pi, b)
+
+
+def panorama_project(image_size: tuple[int, int], T_world_camera: np.ndarray,
+                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels (N, 2) (u, v) of world points (N, 3) in the panorama at T_world_camera (panorama
+    frame: x heading, y left, z up; see above) and their horizontal range (N,) in metres; u in
+    [-0.5, width - 0.5)."""
+    w, h = int(image_size[0]), int(image_size[1])
+    T = np.asarray(T_world_camera, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"T_world_camera must be 4x4, got {T.shape}")
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    pc = (P - T[:3, 3]) @ T[:3, :3]
+    rng_h = np.hypot(pc[:, 0], pc[:, 1])
+    beta = np.arctan2(pc[:, 1], pc[:, 0])
+    f = w / (2.0 * np.pi)
+    u = np.mod((np.pi - beta) * f, w) - 0.5
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = (h - 1) / 2.0 - f * pc[:, 2] / rng_h
+    return np.column_stack([u, v]), rng_h
+
+
+_PYRAMIDS: "weakref.WeakKeyDictionary[TexturedPlane, list[tuple[np.ndarray, np.ndarray]]]" = weakref.WeakKeyDictionary()
+
+
+def _pyramid(plane: TexturedPlane) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(texture, alpha) mip levels of a plane, level 0 the texture itself, down to ~8 texels."""
+    hit = _PYRAMIDS.get(plane)
+    if hit is None:
+        tex = plane.texture
+        a = plane.alpha if plane.alpha is not None else np.full(tex.shape[:2], 255, np.uint8)
+        hit = [(tex, a)]
+        while min(hit[-1][0].shape[:2]) >= 16 and len(hit) < 8:
+            t, al = hit[-1]
+            down = cv2.pyrDown(t)
+            hit.append((down, cv2.resize(al, (down.shape[1], down.shape[0]), interpolation=cv2.INTER_NEAREST)))
+        _PYRAMIDS[plane] = hit
+    return hit
+
+
+def _column_window(plane: TexturedPlane, c_w: np.ndarray, R_cw: np.ndarray, w: int) -> np.ndarray:
+    """Columns (indices, possibly wrapping) where ``plane`` can appear: the azimuth span of its
+    corners when the camera's vertical axis misses the plane's outline seen from above (then the
+    outline subtends less than 180 deg), else every column."""
+    corners = np.array([plane.corner, plane.corner + plane.edge_u, plane.corner + plane.edge_u + plane.edge_v,
+                        plane.corner + plane.edge_v])
+    q = (corners - c_w) @ R_cw.T                     # camera frame
+    ang = np.arctan2(q[:, 1], q[:, 0])
+    rel = np.mod(ang - ang[0] + np.pi, 2 * np.pi) - np.pi
+    cross = q[:, 0] * np.roll(q[:, 1], -1) - q[:, 1] * np.roll(q[:, 0], -1)
+    inside = np.all(cross > 1e-12) or np.all(cross < -1e-12)
+    if inside or rel.max() - rel.min() >= np.pi - 1e-3 or np.min(np.hypot(q[:, 0], q[:, 1])) < 1e-9:
+        return np.arange(w)
+    f = w / (2.0 * np.pi)
+    lo, hi = ang[0] + rel.min(), ang[0] + rel.max()   # azimuth interval [lo, hi]
+    u_hi = (np.pi - lo) * f - 0.5                     # column grows as the azimuth decreases
+    u_lo = (np.pi - hi) * f - 0.5
+    return np.mod(np.arange(int(np.floor(u_lo)) - 1, int(np.ceil(u_hi)) + 2), w)
+
+
+def _rasterise_panorama(image_size: tuple[int, int], T_world_camera: np.ndarray, scene: Iterable[TexturedPlane],
+                        background: Sequence[int], near: float) -> tuple[np.ndarray, np.ndarray]:
+    w, h = int(image_size[0]), int(image_size[1])
+    if w < 8 or h < 2:
+        raise ValueError(f"image_size must be at least (8, 2) (width, height), got {image_size}")
+    T = np.asarray(T_world_camera, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError("T_world_camera must be a finite 4x4 matrix")
+    R_cw, c_w = T[:3, :3].T, T[:3, 3]
+    f = w / (2.0 * np.pi)
+    beta_all = panorama_azimuths(w)
+    dz = ((h - 1) / 2.0 - np.arange(h, dtype=float))[:, None] / f  # (h, 1)
+    slant = np.sqrt(1.0 + dz**2)                                   # 3D range / horizontal range
+    img = np.empty((h, w, 3), np.uint8)
+    img[:] = np.asarray(background, dtype=np.uint8)
+    zbuf = np.full((h, w), np.inf)
+    for plane in _flatten(scene):
+        eu, ev = R_cw @ plane.edge_u, R_cw @ plane.edge_v
+        c0 = R_cw @ (plane.corner - c_w)
+        n = np.cross(eu, ev)
+        num = float(n @ c0)
+        if abs(num) < 1e-12:
+            continue  # the camera centre lies on the plane: seen edge-on
+        cols = _column_window(plane, c_w, R_cw, w)
+        dx, dy = np.cos(beta_all[cols])[None, :], np.sin(beta_all[cols])[None, :]   # (1, m)
+        zb = zbuf[:, cols]
+        # every dot product with a ray separates into a column part plus a row part
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = num / ((n[0] * dx + n[1] * dy) + n[2] * dz)        # horizontal range along the ray
+        ok = (t > near) & (t < zb)
+        if not ok.any():
+            continue
+        G = np.linalg.inv(np.array([[eu @ eu, eu @ ev], [eu @ ev, ev @ ev]]))
+        du, dv = (eu[0] * dx + eu[1] * dy) + eu[2] * dz, (ev[0] * dx + ev[1] * dy) + ev[2] * dz
+        qu, qv = t * du - eu @ c0, t * dv - ev @ c0                  # (p - corner) . e
+        a = G[0, 0] * qu + G[0, 1] * qv
+        b = G[1, 0] * qu + G[1, 1] * qv
+        ok &= (a >= 0) & (a <= 1) & (b >= 0) & (b <= 1)
+        if not ok.any():
+            continue
+        levels = _pyramid(plane)
+        th0, tw0 = plane.texture.shape[:2]
+        density = np.sqrt(tw0 * th0 / (np.linalg.norm(plane.edge_u) * np.linalg.norm(plane.edge_v)))  # texels/m
+        footprint = np.where(ok, t * slant / f * density, 1.0)      # texels per pixel
+        lev = np.clip(np.floor(np.log2(np.maximum(footprint, 1e-9)) + 0.5), 0, len(levels) - 1).astype(int)
+        a32 = np.where(ok, a, -1.0).astype(np.float32)
+        b32 = np.where(ok, b, -1.0).astype(np.float32)
+        for L in np.unique(lev[ok]):
+            tex, al = levels[L]
+            th, tw = tex.shape[:2]
+            mx, my = a32 * tw - 0.5, b32 * th - 0.5
+            col = cv2.remap(tex, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            cov = cv2.remap(al, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE) > 127
+            r, c = np.nonzero(ok & (lev == L) & cov)
+            img[r, cols[c]] = col[r, c]
+            zbuf[r, cols[c]] = t[r, c]
+    return img, zbuf
+
+
+def render_panorama(
+    image_size: tuple[int, int],
+    T_world_camera: np.ndarray,
+    scene: Iterable[TexturedPlane],
+    *,
+    background: Sequence[int] = (200, 170, 140),
+    noise_sigma: float = 0.0,
+    blur_sigma: float = 0.0,
+    seed: int = 0,
+    near: float = 0.05,
+) -> np.ndarray:
+    """BGR uint8 panorama (height, width, 3) of ``scene`` seen from T_world_camera (panorama frame
+    x heading, y left, z up), cylindrical projection (see above: column = azimuth, clockwise;
+    row = elevation via tan); ``image_size`` = (width, height). Gaussian blur of ``blur_sigma``
+    px (wrapping around in azimuth), then Gaussian pixel noise of ``noise_sigma`` grey levels
+    drawn from ``seed``. The same inputs give the same bytes."""
+    if noise_sigma < 0 or blur_sigma < 0:
+        raise ValueError("noise_sigma and blur_sigma must be >= 0")
+    img, _ = _rasterise_panorama(image_size, T_world_camera, scene, background, near)
+    if blur_sigma > 0:
+        pad = int(np.ceil(4 * blur_sigma))
+        wrapped = cv2.copyMakeBorder(img, 0, 0, pad, pad, cv2.BORDER_WRAP)
+        img = np.ascontiguousarray(cv2.GaussianBlur(wrapped, (0, 0), blur_sigma)[:, pad:-pad])
+    if noise_sigma > 0:
+        rng = np.random.default_rng(seed)
+        img = np.clip(img.astype(np.float64) + rng.normal(0.0, noise_sigma, img.shape), 0, 255).round().astype(np.uint8)
+    return img
+
+
+def render_panorama_depth(image_size: tuple[int, int], T_world_camera: np.ndarray, scene: Iterable[TexturedPlane],
+                          near: float = 0.05) -> np.ndarray:
+    """Horizontal range (height, width) in metres of what each panorama pixel sees (inf: nothing)."""
+    _, z = _rasterise_panorama(image_size, T_world_camera, scene, (0, 0, 0), near)
     return z

@@ -205,6 +205,14 @@ class Bearing(Sensor):
 
     The bearing is atan2(y_b, x_b) of the landmark in the body frame (x forward, y left), i.e.
     counter-clockwise from the heading, in (-pi, pi]. Landmarks within ``max_range`` are seen.
+
+    With ``render: true`` the reading also carries the panorama (uint8 BGR, ``width`` x
+    ``height``) of the world's textured planes (``world.planes``) rendered by
+    swarm.sensing.render.render_panorama from a camera ``mount_height`` m above the body origin,
+    panorama frame = body frame (x heading, y left, z up): cylindrical projection, column u =
+    (pi - beta) width / (2 pi) - 0.5 (beta the bearing above; the column grows clockwise, the
+    heading at the centre column), every ``render_every`` ticks (None between), with
+    ``image_noise`` grey levels of Gaussian noise after a ``blur`` px Gaussian blur.
     """
 
     kind = "bearing"
@@ -214,6 +222,13 @@ class Bearing(Sensor):
         noise: NonNeg = 0.0
         max_range: Positive = 1e9
         desc_noise: NonNeg = 0.0
+        render: bool = False
+        width: Annotated[int, msgspec.Meta(ge=64)] = 1024
+        height: Annotated[int, msgspec.Meta(ge=8)] = 192
+        mount_height: float = 0.5
+        render_every: PosInt = 1
+        image_noise: NonNeg = 0.0
+        blur: NonNeg = 0.0
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         lm = world.landmarks
@@ -233,8 +248,22 @@ class Bearing(Sensor):
             d = lm.desc[m]
             if self.p.desc_noise > 0:
                 d = (d + rng.normal(0.0, self.p.desc_noise, d.shape)).astype(np.float32)
-            out.append((BearingReading(bearings=b, desc=d), {"ids": lm.ids[m]}))
+            image = None
+            if self.p.render and world.k % self.p.render_every == 0:
+                image = self._panorama(T_world_body[i], world, int(rng.integers(2**31)))
+            out.append((BearingReading(bearings=b, desc=d, image=image), {"ids": lm.ids[m]}))
         return out
+
+    def _panorama(self, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray:
+        from swarm.sensing.render import render_panorama
+        from swarm.sensing.scene import scene_of
+
+        if not len(world.planes):
+            raise ValueError("sensors.bearing.render: true needs textured planes in world.planes (walls, boxes...)")
+        T = T_world_body.copy()
+        T[:3, 3] += T[:3, 2] * self.p.mount_height
+        return render_panorama((self.p.width, self.p.height), T, scene_of(world),
+                               noise_sigma=self.p.image_noise, blur_sigma=self.p.blur, seed=seed)
 
 
 class Compass(Sensor):

@@ -79,6 +79,14 @@ def test_default_out_folders_never_collide(tmp_path, monkeypatch, capsys):
     assert str(Path("runs") / folders[-1]) in capsys.readouterr().out
 
 
+def test_a_run_that_cannot_start_leaves_no_default_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    f = scenario_file(tmp_path, steps=2)
+    assert main(["run", f, "--quiet", "--set", "agents[0].sensors={}"]) == 2
+    assert "cannot start" in capsys.readouterr().err
+    assert list((tmp_path / "runs").iterdir()) == []
+
+
 def test_new_run_folder_is_created_atomically_and_unique(tmp_path, monkeypatch):
     monkeypatch.setattr(runlog.time, "strftime", lambda fmt: "T")
     got = [new_run_folder(tmp_path / "runs", "x") for _ in range(3)]

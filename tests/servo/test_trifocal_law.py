@@ -1,5 +1,7 @@
 """1D trifocal tensor law: the bearing frame conversion, the derivative table and M against finite
-differences, the identities used, phi1 from the start move, and closed-loop convergence."""
+differences, the identities used, phi1 from the start move, continuity near the goal, the panorama
+column -> bearing conversion, SIFT triplets of rendered panoramas against the scene's geometry, and
+closed-loop convergence (bearings, noisy bearings, rendered panoramas)."""
 
 from __future__ import annotations
 
@@ -9,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.servo._ground import deck_bearings, deck_pose
-from agents.servo.trifocal_law import (normalise_tensor, orientation_error, phi1_from_start, tt_matrix,
-                                       tt_outputs)
-from agents.vision.trifocal1d import bearings_from_world, estimate_trifocal1d_linear, trifocal1d_from_world
+from agents.servo.trifocal_law import (estimate_with_prior, normalise_tensor, orientation_error, orientation_tracked,
+                                       phi1_from_start, tt_matrix, tt_outputs)
+from agents.vision.trifocal1d import (bearing_vectors_from_angles, bearings_from_world, estimate_trifocal1d_linear,
+                                      trifocal1d_from_world)
 from servo_run import run_servo
 from servo_synth import unicycle_move
 from swarm.sensing.sensors import make_sensor
@@ -111,8 +114,184 @@ def test_both_executors_give_identical_trajectories():
     np.testing.assert_array_equal(a.states, b.states)
 
 
-def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound():
-    # 0.5 px of a 1024 px panorama = 0.0031 rad; measured 1.3-3.5 cm, 0.2-0.4 deg at pose A
-    r = run_servo("servo_trifocal", POSES["A"], steps=420, overrides=("agents[0].sensors.bearing.noise=0.0031",))
+@pytest.mark.parametrize("key,seed", [("A", 0), ("C_large_lateral", 1), ("C_large_lateral", 5)])
+def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound(key, seed):
+    # 0.5 px of a 1024 px panorama = 0.0031 rad. Measured at A 1.2-3.9 cm, <0.1 deg (seeds 0-5);
+    # from C seeds 1 and 5 ended 44 and 53 cm away (the tensor frozen by rejections near the
+    # goal, then an orientation error flipped by pi) before estimate_with_prior and
+    # orientation_tracked; now 4.3 and 1.2 cm, < 0.7 deg.
+    r = run_servo("servo_trifocal", POSES[key], steps=420,
+                  overrides=("agents[0].sensors.bearing.noise=0.0031", f"seed={seed}"))
     assert r.pos_err < 0.06 and r.head_err < 1.0, (r.pos_err, r.head_err)
-    assert r.infos[-1]["rejected"] > 0  # outlier tensors near the goal were rejected
+    assert r.modes[-1] == "orientation"
+
+
+# --- continuity near the goal --------------------------------------------------------------
+
+
+def _wall_points(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    s = rng.random(n) * 52.0
+    x = np.where(s < 14, -7 + s, np.where(s < 26, 7, np.where(s < 40, 7 - (s - 26), -7)))
+    y = np.where(s < 14, -6, np.where(s < 26, -6 + (s - 14), np.where(s < 40, 6, 6 - (s - 40))))
+    return np.column_stack([x, y])
+
+
+def _aligned_error(T: np.ndarray, T_true: np.ndarray) -> float:
+    a, b = T / np.linalg.norm(T), T_true / np.linalg.norm(T_true)
+    return float(min(np.linalg.norm(a - b), np.linalg.norm(a + b)))
+
+
+def test_estimate_with_prior_is_the_plain_estimate_without_noise_and_keeps_continuity_at_the_goal():
+    L = _wall_points(40, 0)
+    p1, p2 = (-4.0, 1.5, -0.2), (-2.0, 1.0, -0.3)
+    r = [bearings_from_world(p, L) for p in (p1, p2, (0, 0, 0))]
+    T_true = trifocal1d_from_world(p1, p2, (0, 0, 0))
+    T_plain = estimate_trifocal1d_linear(*r)
+    np.testing.assert_allclose(estimate_with_prior(*r, T_true * 1.1 + 0.01, 3.0), T_plain)
+    # at C2 = C3 (rotated by 0.1 rad) the plain estimate is one vector of a 2D null space; with
+    # bearing noise it wanders in it, the prior (the true tensor of a step before) keeps it.
+    p2 = (0.0, 0.0, 0.1)
+    T_true = trifocal1d_from_world(p1, p2, (0, 0, 0))
+    T_before = trifocal1d_from_world(p1, (-0.03, 0.01, 0.12), (0, 0, 0))
+    errs_plain, errs_prior = [], []
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        rn = [bearing_vectors_from_angles(np.arctan2(-x[:, 0], x[:, 1]) + rng.normal(0, 0.0031, len(x)))
+              for x in (bearings_from_world(p, L) for p in (p1, p2, (0, 0, 0)))]
+        errs_plain.append(_aligned_error(estimate_trifocal1d_linear(*rn), T_true))
+        errs_prior.append(_aligned_error(estimate_with_prior(*rn, T_before, 3.0), T_true))
+    # measured: plain 0.38-1.37 (arbitrary), with the prior 0.004-0.14 (the prior itself is 0.02 off)
+    assert np.mean(errs_prior) < 0.15 * np.mean(errs_plain), (np.mean(errs_prior), np.mean(errs_plain))
+    assert np.max(errs_prior) < 0.2
+
+
+@pytest.mark.parametrize("phi2", [-2.5, -0.3, 0.0, 0.4, 2.0])
+@pytest.mark.parametrize("a", [(1.0, 0.2), (0.0, 1.0), (-0.5, -0.4)])
+def test_orientation_tracked_ignores_the_undetermined_part_at_the_goal(phi2, a):
+    # at C2 = C3 every a' (x) B(phi2) satisfies the triplets; with a'_1 = 0 the slide's ratio
+    # T122 / T112 is 0/0, and a'_1 < 0 flips orientation_error by pi
+    B = np.array([[np.sin(phi2), -np.cos(phi2)], [np.cos(phi2), np.sin(phi2)]])
+    T = np.einsum("i,jk->ijk", np.asarray(a), B)
+    for ref in (phi2 - 1.0, phi2 + 1.2):
+        assert orientation_tracked(T, ref) == pytest.approx(np.arctan2(np.sin(phi2), np.cos(phi2)), abs=1e-9)
+    T_slide = trifocal1d_from_world((-4, 1.5, -0.2), (0, 0, phi2), (0, 0, 0))
+    assert orientation_tracked(-3.0 * T_slide, phi2 + 0.5) == pytest.approx(orientation_error(T_slide), abs=1e-9)
+
+
+# --- rendered panoramas ------------------------------------------------------------------
+
+
+def test_panorama_columns_give_the_bearing_sensors_angles():
+    """The renderer's column of a landmark, converted by columns_to_bearings, is the bearing
+    sensor's angle of it (both counter-clockwise from the heading), and deck_bearings of it the
+    deck's bearing vector."""
+    from agents.servo._omni_features import columns_to_bearings
+    from swarm.sensing.render import panorama_project
+
+    rng = np.random.default_rng(4)
+    P = np.column_stack([rng.uniform(-6, 6, (25, 2)), rng.uniform(0, 2, 25)])
+    sensor = make_sensor("bearing", {"kind": "bearing"})
+    for pose in [(-4.0, 1.5, -0.2), (1.0, -2.0, 2.9), (0.5, 0.5, -1.7)]:
+        x, y, th = pose
+        T = np.eye(4)
+        T[:3, :3] = [[np.cos(th), -np.sin(th), 0], [np.sin(th), np.cos(th), 0], [0, 0, 1]]
+        T[:3, 3] = [x, y, 0.0]
+        reading, _ = sensor.observe(T[None], _world(P), np.array([0]), rng)[0]
+        ids = np.argmax(reading.desc, axis=1)
+        Tc = T.copy()
+        Tc[2, 3] = 0.5  # the panorama's mount height changes no azimuth
+        uv, _ = panorama_project((1024, 192), Tc, P[ids])
+        beta = columns_to_bearings(uv[:, 0], 1024)
+        d = np.angle(np.exp(1j * (beta - reading.bearings)))
+        np.testing.assert_allclose(d, 0.0, atol=1e-9)
+        np.testing.assert_allclose(deck_bearings(beta), bearings_from_world(pose, P[ids, :2]), atol=1e-9)
+
+
+def _scenario_scene():
+    from swarm import config
+    from swarm.sensing.scene import _static, parse_planes
+
+    sc = config.load("servo_trifocal", [])
+    return _static(parse_planes(list(sc.world.planes)))
+
+
+def _T_pano(pose, h=0.5):
+    x, y, th = pose
+    T = np.eye(4)
+    T[:3, :3] = [[np.cos(th), -np.sin(th), 0], [np.sin(th), np.cos(th), 0], [0, 0, 1]]
+    T[:3, 3] = [x, y, h]
+    return T
+
+
+def test_three_view_sift_matches_are_true_correspondences_and_ransac_finds_the_tensor():
+    """SIFT triplets of rendered panoramas (initial, current, target) checked against the scene:
+    each target keypoint is back-projected with the rendered depth, projected into the other two
+    views, and must land on its matched keypoints' columns; the RANSAC tensor is the true one."""
+    from agents.servo._omni_features import OmniTriplets, columns_to_bearings, ransac_trifocal
+    from swarm.sensing.render import panorama_project, render_panorama, render_panorama_depth
+
+    scene = _scenario_scene()
+    size = (1024, 192)
+    poses = [(-4.0, 1.5, -0.2), (-2.5, 1.0, -0.35), (0.0, 0.0, 0.0)]
+    imgs = [render_panorama(size, _T_pano(p), scene, noise_sigma=2.0, seed=i) for i, p in enumerate(poses)]
+    ot = OmniTriplets(imgs[2])
+    ot.set_initial(imgs[0])
+    from agents.servo._omni_features import detect, three_view_matches
+
+    f2 = detect(imgs[1])
+    i1, i2, i3 = three_view_matches(ot.f1, f2, ot.f3, map31=ot.map31)
+    assert len(i3) > 100
+    depth = render_panorama_depth(size, _T_pano(poses[2]), scene)
+    u3, v3 = ot.f3.points[i3].T
+    t = depth[np.round(v3).astype(int), np.round(u3).astype(int)]
+    b3 = columns_to_bearings(u3, size[0])
+    f = size[0] / (2 * np.pi)
+    X = np.column_stack([t * np.cos(b3), t * np.sin(b3), 0.5 + t * ((size[1] - 1) / 2 - v3) / f])  # target = world frame
+    good = np.isfinite(t)
+    X = np.where(good[:, None], X, 0.0)
+    for pose, feats, idx in ((poses[0], ot.f1, i1), (poses[1], f2, i2)):
+        uv, _ = panorama_project(size, _T_pano(pose), X)
+        du = np.abs(np.angle(np.exp(1j * 2 * np.pi * (uv[:, 0] - feats.points[idx, 0]) / size[0]))) * f
+        good &= du < 1.5
+    assert good.mean() > 0.9, good.mean()
+    r1, r2, r3 = ot.triplets(imgs[1])
+    T, inl = ransac_trifocal(r1, r2, r3, np.random.default_rng(0), 2.0 * 2 * np.pi / size[0])
+    assert inl.mean() > 0.85
+    assert _aligned_error(T, trifocal1d_from_world(*poses)) < 0.02
+
+
+def test_ransac_rejects_wrong_triplets():
+    from agents.servo._omni_features import ransac_trifocal
+
+    L = _wall_points(60, 2)
+    poses = [(-4.0, 1.5, -0.2), (-2.0, 0.5, -0.4), (0.0, 0.0, 0.0)]
+    r1, r2, r3 = (bearings_from_world(p, L) for p in poses)
+    bad = np.arange(60) % 3 == 0
+    r2 = r2.copy()
+    r2[bad] = np.roll(r2[bad], 1, axis=0)  # a third of the current bearings matched to another point
+    T, inl = ransac_trifocal(r1, r2, r3, np.random.default_rng(1), 0.005)
+    assert np.array_equal(inl, ~bad)
+    assert _aligned_error(T, trifocal1d_from_world(*poses)) < 1e-9
+    with pytest.raises(ValueError, match=">= 7"):
+        ransac_trifocal(r1[:6], r2[:6], r3[:6], np.random.default_rng(1), 0.005)
+
+
+RENDERED = ("agents[0].sensors.bearing.render=true", "agents[0].params.features=image",
+            "agents[0].sensors.bearing.width=512", "agents[0].sensors.bearing.height=96",
+            "agents[0].sensors.bearing.render_every=2")
+
+
+def test_converges_from_rendered_panoramas_with_sift():
+    # 512 x 96 px panoramas, 2 grey levels of image noise, a new image every 2nd tick (the
+    # benchmark's 1024 x 192, every tick, is ~4x slower); measured 0.92 cm, 0.11 deg from A
+    r = run_servo("servo_trifocal", POSES["A"], steps=400, overrides=RENDERED)
+    assert r.pos_err < 0.04 and r.head_err < 1.0, (r.pos_err, r.head_err)
+    assert r.modes[0] == "start" and r.modes[-1] == "orientation"
+    inl = [i["inliers"] for i in r.infos if np.isfinite(i["inliers"])]
+    assert min(inl) >= 30  # enough RANSAC inliers all along, at the goal too
+
+
+def test_rendered_features_need_the_panorama():
+    with pytest.raises(Exception, match="render: true"):
+        run_servo("servo_trifocal", POSES["A"], steps=2, overrides=("agents[0].params.features=image",))
