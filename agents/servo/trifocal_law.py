@@ -6,6 +6,8 @@ of the elements; "position correction" with xi1 = T112 + T121, xi2 = T212 + T221
 edot = M(T, phi1) u - xidot^d, the desired trajectories xi^d = xi^ini/2 (1 + cos(pi t/tau)), the
 sliding surfaces, the decoupling-based controller, the bounded controller and the switch when
 |det M| < T_h; then "orientation correction" with w = k_w T122/T112 and v = k_v sign(s1).
+The switch back from the bounded to the decoupling controller waits for |det M| >= T_h_release T_h
+(hysteresis, default 2): with noise det M hovers near T_h and the modes would chatter.
 
 Frame (``_ground.deck_bearings``; agents/vision/trifocal1d.py derives the tensor in it): x lateral
 right of the target heading, y forward, phi counter-clockwise; a bearing is r = (lateral right,
@@ -211,6 +213,7 @@ class TrifocalServo(Behaviour):
         k_v: Pos = 0.1
         k_w: Pos = 0.2
         T_h: Pos = 0.002                # switch to the bounded controller when |det M| < T_h
+        T_h_release: Annotated[float, msgspec.Meta(ge=1)] = 2.0  # back to decoupling at |det M| >= this * T_h
         T_N: Pos = 5.0                  # m, metric scale of the normalised tensor (see normalise)
         k_w_orient: Pos = 0.5
         phi1: float | None = None       # initial heading w.r.t. the target; None: estimated
@@ -300,7 +303,10 @@ class TrifocalServo(Behaviour):
         det = float(np.linalg.det(M))
         info.update(xi1=xi1, xi2=xi2, xi1_d=d1, xi2_d=d2, detM=det, phi1=st["phi1"], rejected=float(self.rejected))
         if tr < p.tau:
-            if abs(det) >= p.T_h:
+            # hysteresis: the bounded controller hands back only well above the threshold, so
+            # noise on det M near T_h does not make the modes chatter
+            threshold = p.T_h * (p.T_h_release if self.modes.mode == "bounded" else 1.0)
+            if abs(det) >= threshold:
                 u = np.array([dd1 - p.lambda1 * s1 - p.kappa1 * sat(s1, p.boundary),
                               dd2 - p.lambda2 * s2 - p.kappa2 * sat(s2, p.boundary)])
                 v, w = np.linalg.solve(M, u)

@@ -114,7 +114,7 @@ def test_both_executors_give_identical_trajectories():
     np.testing.assert_array_equal(a.states, b.states)
 
 
-@pytest.mark.parametrize("key,seed", [("A", 0), ("C_large_lateral", 1), ("C_large_lateral", 5)])
+@pytest.mark.parametrize("key,seed", [("A", 0), ("C_large_lateral", 1), ("C_large_lateral", 5), ("E_near_axis", 0)])
 def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound(key, seed):
     # 0.5 px of a 1024 px panorama = 0.0031 rad. Measured at A 1.2-3.9 cm, <0.1 deg (seeds 0-5);
     # from C seeds 1 and 5 ended 44 and 53 cm away (the tensor frozen by rejections near the
@@ -123,7 +123,9 @@ def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound(key, seed):
     r = run_servo("servo_trifocal", POSES[key], steps=420,
                   overrides=("agents[0].sensors.bearing.noise=0.0031", f"seed={seed}"))
     assert r.pos_err < 0.06 and r.head_err < 1.0, (r.pos_err, r.head_err)
-    assert r.modes[-1] == "orientation"
+    # without the hysteresis on |det M| (T_h_release = 1) C seeds 1 and 5 and E seed 0 chattered
+    # decoupling -> bounded -> decoupling -> bounded near the threshold
+    assert r.modes == ["start", "decoupling", "bounded", "orientation"]
 
 
 # --- continuity near the goal --------------------------------------------------------------
