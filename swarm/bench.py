@@ -3,6 +3,8 @@
 - ``tick_processes``: tick rate of heading_consensus on the processes executor at N = 8 and 32,
   against the bare lockstep floor of the same transport (coordinator and echo workers exchanging
   frames of the same sizes with no work). Goal: at least 0.5 of the floor.
+- ``transports``: the lockstep floors of multiprocessing pipes, shared memory + semaphores and
+  ZeroMQ ipc sockets at N = 8 and 32, relative to pipes (how the executor's transport was chosen).
 - ``world_sensing``: world step + pinhole sensing + graph for N = 100 and 1000 robots and 200
   landmarks, against the bare numpy kernel of the same maths (one batched projection, culling,
   noise, raster order and per-robot split of pixels and descriptors, compass, unicycle step,
@@ -60,7 +62,7 @@ def _consensus(n: int, executor: str, steps: int = 100000):
 
 
 def bench_tick_processes(quick: bool = False) -> list[dict]:
-    from swarm.runtime.processes import echo_worker
+    from swarm.runtime.transport_floors import start_pipe
 
     rows = []
     for n in (8, 32):
@@ -70,29 +72,36 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
             sim.step()
         up = ex.bytes_sent / sim.k / n
         down = ex.bytes_received / sim.k / n
-        ctx = mp.get_context("spawn")
-        pairs = [ctx.Pipe() for _ in range(n)]
-        procs = [ctx.Process(target=echo_worker, args=(c, int(down)), daemon=True) for _, c in pairs]
-        for p in procs:
-            p.start()
-        frame = b"y" * int(up)
-        conns = [a for a, _ in pairs]
-
-        def lockstep():
-            for c in conns:
-                c.send_bytes(frame)
-            for c in conns:
-                c.recv_bytes()
-
+        lockstep, stop = start_pipe(n, int(up), int(down))
         # in alternation, best of each: load from elsewhere on the machine hits both alike
         rate, floor = _compare(sim.step, lockstep, 2.0 if quick else 8.0)
         sim.close()
-        for c in conns:
-            c.send_bytes(b"stop")
-        for p in procs:
-            p.join(2)
+        stop()
         rows.append({"N": n, "ticks/s": rate, "floor ticks/s": floor, "ratio": rate / floor, "goal": ">= 0.5",
                      "bytes/agent/tick": f"{up:.0f} up, {down:.0f} down"})
+    return rows
+
+
+def bench_transports(quick: bool = False) -> list[dict]:
+    """Lockstep floors of pipe, shared memory + semaphores and ZeroMQ ipc at the frame sizes of
+    heading_consensus (232 bytes up, 148 down; 920 up at N = 32), in alternation, relative to pipe."""
+    import importlib.util
+
+    from swarm.runtime.transport_floors import FLOORS
+
+    rows = []
+    for n, up in ((8, 232), (32, 920)):
+        names = [k for k in FLOORS if k != "zmq" or importlib.util.find_spec("zmq") is not None]
+        floors = {k: FLOORS[k](n, up, 148) for k in names}
+        best = {k: 0.0 for k in names}
+        for _ in range(4):
+            for k in names:
+                best[k] = max(best[k], _rate(floors[k][0], 0.25 if quick else 1.5))
+        for k in names:
+            floors[k][1]()
+            rows.append({"N": n, "transport": k, "lockstep/s": best[k], "vs pipe": best[k] / best["pipe"]})
+        if "zmq" not in names:
+            rows.append({"N": n, "transport": "zmq", "lockstep/s": "not installed (pip install pyzmq)", "vs pipe": ""})
     return rows
 
 
@@ -243,6 +252,7 @@ def bench_ray_scaling(quick: bool = False) -> list[dict]:
 
 
 BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
+    "transports": bench_transports,
     "ray_scaling": bench_ray_scaling,
     "env_vs_mpe": bench_env_vs_mpe,
     "tick_processes": bench_tick_processes,

@@ -6,6 +6,12 @@ Frames are bytes written by the codec of comms.messages (no pickle on the data p
     coordinator -> worker   ["step", observation, inbox]  |  ["stop"]
     worker -> coordinator   ["ok", decision]  |  ["error", traceback]
 
+Why pipes (``swarm bench transports``): shared memory with a semaphore pair per worker has a
+faster bare floor (1.5x at N = 8, 2.3x at N = 32 here) and ZeroMQ ipc sockets a slower or equal
+one, but the floor is a fifth of a heading_consensus tick or less, so the gain would be at most a
+tenth of the tick, while pipes carry frames of any size (a rendered 640x480 image is 0.9 MB),
+report a dead worker as end-of-file in select(), and leave nothing behind when a process is killed.
+
 Every step the coordinator writes all frames, then reads the answers in agent order; a worker
 that died reads as end-of-file at once, so it is reported (with its id, its traceback or its exit
 code) and never hangs the run; a step that takes longer than ``timeout`` seconds counts as a
@@ -64,20 +70,6 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
             except (BrokenPipeError, OSError):
                 pass
             return
-
-
-def echo_worker(conn: Connection, reply_size: int) -> None:
-    """The lockstep floor for benchmarks: answer each frame with ``reply_size`` bytes, no work."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    reply = b"x" * reply_size
-    while True:
-        try:
-            data = conn.recv_bytes()
-        except (EOFError, OSError):
-            return
-        if data == b"stop":
-            return
-        conn.send_bytes(reply)
 
 
 class Processes(Executor):
