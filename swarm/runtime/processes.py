@@ -6,11 +6,12 @@ Frames are bytes written by the codec of comms.messages (no pickle on the data p
     coordinator -> worker   ["step", observation, inbox]  |  ["stop"]
     worker -> coordinator   ["ok", decision]  |  ["error", traceback]
 
-Why pipes (``swarm bench transports``): shared memory with a semaphore pair per worker has a
-faster bare floor (1.5x at N = 8, 2.3x at N = 32 here) and ZeroMQ ipc sockets a slower or equal
-one, but the floor is a fifth of a heading_consensus tick or less, so the gain would be at most a
-tenth of the tick, while pipes carry frames of any size (a rendered 640x480 image is 0.9 MB),
-report a dead worker as end-of-file in select(), and leave nothing behind when a process is killed.
+Why pipes (``swarm bench transports``, 2 cores): shared memory with a semaphore pair per worker
+has a faster bare floor (1.5-3x) and ZeroMQ ipc sockets one within 0.6-1.3x of pipes, but the
+pipe floor is a fifth (N = 8) to a third (N = 32) of a heading_consensus tick, so shared memory
+would save at most that share of it, while pipes carry frames of any size (a rendered 640x480
+image is 0.9 MB), report a dead worker as end-of-file in select() (a semaphore wait has to poll for
+it) and leave nothing behind when a process is killed.
 
 Every step the coordinator writes all frames, then reads the answers in agent order; a worker
 that died reads as end-of-file at once, so it is reported (with its id, its traceback or its exit
