@@ -21,7 +21,7 @@ agents:
       camera: {kind: pinhole, fx: 500, fy: 500, u0: 320, v0: 240, width: 640, height: 480,
                mount: {look: forward, position: [0, 0, 0.5]}, noise_px: 0.0}
     behaviour: servo_epipole_homography
-    params: {tau: 20.0, tau_blend: 6.0, tau_h: 15.0, rho_est: 4.0, d_over_nz: -5.0}
+    params: {tau: 20.0, tau_blend: 6.0, tau_h: 20.0, rho_est: 4.0, d_over_nz: -5.0, plane_normal: [0, 0, -1]}
     init:
       poses: [[-4.0, 1.5, -0.2]]
     goal: {pose: [0, 0, 0]}

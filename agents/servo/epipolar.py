@@ -45,12 +45,46 @@ Step 2 (depth correction, t > tau): on the target's axis e_23 = e_32 = 0 whateve
 the third view gives the depth: the epipole e_12 (the current camera's centre in the initial image)
 moves monotonically along the image of the axis and reaches e_13 (the target's centre in the
 initial image, from the initial and target images) at the goal. v drives e_12 to e_13 along a
-cosine trajectory, v = sgn g (de_12^d/dt - lambda_depth s) with s = e_12 - e_12^d and
-g = depth_est / |e_12(tau) - e_13| (the linearised m per px, depth_est a rough distance left); the
-sign sgn of de_12/dv is that of e_13 - e_12 at the start of step 2 (the robot is behind the target,
-facing it). w keeps e_23 at 0 until e_12 is within ``e_near`` px of e_13, where
-F(current, target) loses its baseline. Limitation: an initial view on the target's axis gives no
-depth information (e_12 = e_13 along the whole axis); the law then stops with mode "lost".
+cosine trajectory, input-output linearised like the slide's second row of L written for the pair
+(initial, current) instead of (target, current) (``depth_sensitivity``):
+
+    de_12/dt = g v,   g = -ax sin(arctan(e_21/ax)) / (rho_e cos^2(arctan(e_12/ax))),
+    v = (de_12^d/dt - lambda_depth s) / g,   s = e_12 - e_12^d,
+
+with e_21 (the initial camera's centre in the current image) from the same F(initial, current)
+and rho_e the rough distance ``rho_est`` (the initial-current distance, the slide's d_23e for
+this pair). Before, g was a constant depth_est / |e_12(tau) - e_13| with the sign of
+e_13 - e_12 taken once at the start of step 2: with noise step 1 can end metres from the target
+(see below), where that constant was several times too small and the depth step did not finish,
+and one bad e_12 at that instant (SIFT matches) gave the wrong sign for the whole step, a
+positive feedback that drove the robot away (5.4 m from pose B, rendered images). The sign now
+comes from the measured e_21 at every step. w keeps e_23 at 0 until e_12 is within ``e_near``
+px of e_13, where F(current, target) loses its baseline. Limitation: an initial view on the
+target's axis gives no depth information (e_12 = e_13 and e_21 = 0 along the whole axis); g is
+floored by ``sin_min`` and the depth is then not corrected.
+
+Estimation. Every F is the planar-motion F of ``_ground.planar_fundamental``: seeded RANSAC on
+3-point samples, the linear fit on the inliers, then a Sampson-distance refit on them
+(``_ground.refine_planar_fundamental``), which removes most of the linear fit's bias of the
+epipoles towards the image centre (with 0.5 px, for the pair (pose A, target): -11 px -> -1 px).
+
+Noise (0.5 px, benchmarks/bench_servo_laws.py). Two effects bound the final error:
+
+* Near the target F(current, target) loses its baseline: the translation direction psi, hence
+  e_23 and e_32, carry 10-30 px of noise within 1 m (measured, 60 points), while their difference
+  phi = arctan(e_23/ax) - arctan(e_32/ax) stays within 0.3 deg. A noise-driven sign change of e_23
+  near the end of step 1 can put the sliding-mode law on its backward branch (e_23 and e_32 of the
+  same sign: v < 0 reduces e_32), which is still a solution of step 1 but ends it up to ~2.5 m
+  behind the target; step 2 then covers that distance.
+* Step 2 stops where e_12 = e_13, on the initial camera's ray through the target. An error
+  delta_e of e_13 - e_12 moves the stop by delta_e / |de_12/dz| along the axis, and a lateral
+  error x left by step 1 by x / tan(gamma), gamma the angle between that ray and the target's
+  axis. At the goal the initial image's noise is common to e_12 and e_13 and the current image's
+  is averaged over the frames of the slow end of the cosine, but the goal image is one noisy
+  image: its noise alone gives e_13 a standard deviation of 1.0-1.7 px (100 draws, 60 points),
+  and |de_12/dz| = 42, 19, 29, 14 px/m from poses A, B, D, E (gamma = 21, 11, 14, 6 deg), a 1-sigma
+  floor of 2.7, 5.3, 4.7, 12.5 cm along the axis. The measured final errors (2 seeds) lie within
+  about twice that floor; more features, not a different control, would lower it.
 """
 
 from __future__ import annotations
@@ -116,6 +150,23 @@ def initial_e23_desired(e23: float, e32: float, e_min: float) -> float:
     return -float(np.sign(e32)) * abs(e23)
 
 
+def depth_sensitivity(e12: float, e21: float, alpha: float, rho12: float, sin_min: float) -> float:
+    """de_12/dv (px per m) of the initial/current pair: the slide's second row of L written for
+    views 1 (initial) and 2 (current) instead of 3 and 2 (000_591438af36df7527.txt, FM error system:
+    xi_32 dot = -ax sin(phi_2 - psi_2) v / (d_23 cos^2 psi_2) with phi_2 - psi_2 = arctan(e_23/ax)):
+
+        de_12/dv = -ax sin(arctan(e_21/ax)) / (rho_12 cos^2(arctan(e_12/ax)))
+
+    (for the pair (target, current) our ``epipole_jacobian`` has the opposite sign, d_23 = -rho;
+    here camera 1 is behind the robot, so the slide's sign is kept; checked against finite
+    differences in tests/servo/test_epipolar.py). rho_12 (initial-current distance) is a rough
+    estimate (``rho_est``); |sin| is floored at ``sin_min`` (the robot moving along the initial
+    camera's ray carries no depth information)."""
+    s = np.sin(np.arctan(e21 / alpha))
+    s = (1.0 if s >= 0 else -1.0) * max(abs(s), sin_min)
+    return float(-alpha * s / (rho12 * np.cos(np.arctan(e12 / alpha)) ** 2))
+
+
 class EpipolarServo(Behaviour):
     """Epipolar (FM) visual servoing: sliding-mode decoupling/bounded switching, then depth from a third view."""
 
@@ -134,7 +185,7 @@ class EpipolarServo(Behaviour):
         e_switch: Pos = 5.0             # px: bounded controller while |e_23| < e_switch
         rho_est: Pos = 4.0              # m, rough distance to the target (the slide's d_23e)
         lambda_depth: Pos = 0.5         # 1/s
-        depth_est: Pos = 1.5            # m, rough distance left at the start of step 2
+        sin_min: Pos = 0.05             # floor of |sin(arctan(e_21/ax))| in the depth gain
         k_w_depth: NonNeg = 0.5         # 1/s
         e_near: NonNeg = 3.0            # px
         v_max: Pos = 0.5
@@ -157,7 +208,8 @@ class EpipolarServo(Behaviour):
 
     # -- measurements -------------------------------------------------------------------------
     def _epipoles(self, ref, cur, matcher) -> tuple[float, float, int]:
-        """(e in ref image, e in cur image, inliers) from the planar F of ref -> cur."""
+        """(e in ref image, e in cur image, inliers) from the planar F of ref -> cur (RANSAC, then
+        the Sampson refit of ``_ground.planar_fundamental``)."""
         xr, xc = correspond(ref, cur, self.params.ratio, matcher)
         K = cur.K
         F, inl = planar_fundamental(centred_pixels(xr, K), centred_pixels(xc, K), self.rng, self.params.ransac_px)
@@ -174,7 +226,7 @@ class EpipolarServo(Behaviour):
                 self.init_matcher = ImageMatcher(cam.image)
         alpha = float(cam.K[0, 0])
         info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
-                "e12_d": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
+                "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
         try:
             e32, e23, n_in = self._epipoles(self.goal, cam, self.goal_matcher)
         except ValueError as err:
@@ -203,7 +255,7 @@ class EpipolarServo(Behaviour):
         else:
             phase = 2.0
             try:
-                v, w, events = self._depth_step(cam, t, e23, alpha, info)
+                v, w, events = self._depth_step(cam, t, e23, e32, alpha, info)
             except ValueError as err:
                 events = self.modes.set("lost", t)
                 info.update(mode=float(self.modes.code), phase=phase, v=0.0, w=0.0)
@@ -212,20 +264,22 @@ class EpipolarServo(Behaviour):
         info.update(mode=float(self.modes.code), phase=phase, v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
 
-    def _depth_step(self, cam, t: float, e23: float, alpha: float, info: dict) -> tuple[float, float, list[str]]:
-        """Step 2: v drives e_12 to e_13 (third view), w keeps e_23 = 0 (see module docstring)."""
+    def _depth_step(self, cam, t: float, e23: float, e32: float, alpha: float, info: dict) -> tuple[float, float, list[str]]:
+        """Step 2: v drives e_12 to e_13 (third view), w keeps e_23 = 0, then phi = 0 (see module docstring)."""
         p = self.params
-        e12, _, _ = self._epipoles(self.initial, cam, self.init_matcher)
+        e12, e21, _ = self._epipoles(self.initial, cam, self.init_matcher)
         if self.depth is None:
             e13, _, _ = self._epipoles(self.initial, self.goal, self.init_matcher)
-            self.depth = {"e13": e13, "e12_0": e12, "t0": t, "sgn": float(np.sign(e13 - e12)) or 1.0}
+            self.depth = {"e13": e13, "e12_0": e12, "t0": t}
         d = self.depth
         off, doff = cosine_decay(d["e12_0"] - d["e13"], t - d["t0"], p.tau_depth)
         e12d = d["e13"] + off
         s = e12 - e12d
-        # de12/dv ~ sgn |e12(tau) - e13| / depth_est (linearised): feedforward plus proportional
-        gain = p.depth_est / max(abs(d["e12_0"] - d["e13"]), 1e-6)
-        v = d["sgn"] * gain * (doff - p.lambda_depth * s)
-        w = -p.k_w_depth * np.arctan(e23 / alpha) if abs(e12 - d["e13"]) > p.e_near else 0.0
-        info.update(e12=e12, e13=d["e13"], e12_d=e12d)
+        g = depth_sensitivity(e12, e21, alpha, p.rho_est, p.sin_min)
+        v = (doff - p.lambda_depth * s) / g
+        if abs(e12 - d["e13"]) > p.e_near:
+            w = -p.k_w_depth * np.arctan(e23 / alpha)       # point at the target's centre
+        else:
+            w = -p.k_w_depth * (np.arctan(e23 / alpha) - np.arctan(e32 / alpha))  # phi -> 0
+        info.update(e12=e12, e13=d["e13"], e12_d=e12d, e21=e21)
         return v, w, self.modes.set("depth", t)

@@ -17,12 +17,34 @@ current centred pixels).
 
 Schedule (the slide gives the law, not delta(t); ours): for t < tau the epipolar block alone
 (delta = 1) aligns the robot with the target's axis and heading (e_23, e_32 -> 0 along the cosine
-trajectories, decoupling controller switching to the bounded one when |e_23| < e_switch). This
-fixes the homography's remaining degree of freedom (heading and lateral position). Then delta
-falls from 1 to 0 as (1 + cos(pi (t - tau)/tau_blend))/2 while the homography block drives
-h13 -> 0 and h33 -> 1 along cosine trajectories from their values at tau (depth correction),
-where the epipoles, computed from a shrinking baseline, degrade. After tau + tau_blend, delta = 0:
-the homography alone, which is well defined at the goal (H = I).
+trajectories, decoupling controller switching to the bounded one when |e_23| < e_switch). Then
+delta falls from 1 to 0 as (1 + cos(pi (t - tau)/tau_blend))/2 while the homography block takes
+over, where the epipoles, computed from a shrinking baseline, degrade. After tau + tau_blend,
+delta = 0: the homography alone, which is well defined at the goal (H = I).
+
+The homography block (``_homography``) is the H law of agents/servo/homography_law.py started at
+t0 = tau: the slide's piecewise trajectories h13^d, h33^d ("Nonholonomic Homography based - H
+based", tracking slide) from the values at tau, with T1 = tau_h / 2 and T2 = tau_h after t0, and
+g_t = h13^d(T1) re-chosen at every step before T1 from the heading phi measured from H itself
+(``homography_law.choose_gt``, ``heading_from_h`` with the plane's normal direction
+``plane_normal``), so that the predicted heading at T2 is 0. tau_h = 20 s (15 s before): near the
+target a noise-driven sign change of e_23 can put step 1 on the epipolar law's backward branch
+(agents/servo/epipolar.py, "Noise") and the blend can leave the robot up to ~4 m behind the
+target; with 15 s the H block then ran at the 0.5 m/s limit, h33 lagged h33^d (which the heading
+prediction of g_t integrates) and from pose A with rendered images it ended 7.4 cm / 0.86 deg off
+(seed 0); with 20 s, 0.48 cm / 0.08 deg.
+
+Why g_t (the cause of the noisy results before): h13 = 0 and h33 = 1 hold on the whole circle
+{(D sin phi, D (1 - cos phi), phi)} through the goal (D the plane's distance, 5 m here), so a
+homography block that only drives h13 -> 0, h33 -> 1 along cosines (as before) keeps whatever
+heading error phi step 1 leaves and ends D |sin phi| from the goal. Step 1 ends near the target,
+where the epipoles are noisiest (10-30 px within 1 m with 0.5 px pixel noise), so it left up to
+~0.8 deg (0.5 px) and ~1.4 deg (rendered images, SIFT) of heading, hence the 1-7 cm and 12-19 cm
+measured before (5 m x 1.4 deg = 12 cm). Choosing g_t from the heading measured from H removes
+that degree of freedom as in the H law alone.
+
+Estimation: F is ``_ground.planar_fundamental`` (RANSAC, linear fit, Sampson refit on the
+inliers), H ``_ground.planar_homography`` (RANSAC, least squares on the inliers).
 """
 
 from __future__ import annotations
@@ -37,7 +59,7 @@ from agents.observations import Observation
 from agents.servo._ground import (ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view,
                                   planar_epipoles, planar_fundamental, planar_homography, sat)
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
-from agents.servo.homography_law import homography_control
+from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
@@ -59,7 +81,7 @@ class EpipoleHomographyServo(Behaviour):
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         tau: Pos = 20.0
         tau_blend: Pos = 6.0
-        tau_h: Pos = 15.0
+        tau_h: Pos = 20.0               # s: T2 of the homography trajectories (T1 = tau_h / 2), from tau
         lambda_c: NonNeg = 0.5
         lambda_t: NonNeg = 0.5
         kappa_c: NonNeg = 2.0
@@ -72,6 +94,7 @@ class EpipoleHomographyServo(Behaviour):
         k13: Pos = 1.0
         k33: Pos = 1.0
         d_over_nz: float = -5.0
+        plane_normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
         v_max: Pos = 0.5
         w_max: Pos = 0.6
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
@@ -90,6 +113,7 @@ class EpipoleHomographyServo(Behaviour):
         self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.e0: tuple[float, float] | None = None
         self.h_start: tuple[float, float, float] | None = None
+        self.gt = 0.0
         self.modes = ModeLog()
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
@@ -100,7 +124,7 @@ class EpipoleHomographyServo(Behaviour):
         delta = blend_weight(t, p.tau, p.tau_blend)
         nan = float("nan")
         info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
-                "h33_d": nan, "delta": delta}
+                "h33_d": nan, "gt": nan, "delta": delta}
         xg, xc = correspond(self.goal, cam, p.ratio, self.matcher)
         xg, xc = centred_pixels(xg, cam.K), centred_pixels(xc, cam.K)
         v_F = w_F = v_H = w_H = 0.0
@@ -116,14 +140,7 @@ class EpipoleHomographyServo(Behaviour):
             h13, h33 = float(H[0, 2]), float(H[2, 2])
             info.update(h13=h13, h33=h33)
             if delta < 1:
-                if self.h_start is None:
-                    self.h_start = (h13, h33 - 1.0, t)
-                h13d, dh13d = cosine_decay(self.h_start[0], t - self.h_start[2], p.tau_h)
-                g33, dh33d = cosine_decay(self.h_start[1], t - self.h_start[2], p.tau_h)
-                h33d = 1.0 + g33
-                info.update(h13_d=h13d, h33_d=h33d)
-                v_H, w_H = homography_control(dh13d - p.k13 * (h13 - h13d), dh33d - p.k33 * (h33 - h33d),
-                                              h13, h33, alpha, p.d_over_nz)
+                v_H, w_H = self._homography(t, H, h13, h33, alpha, float(cam.K[1, 1]), info)
                 if delta == 0.0:
                     events += self.modes.set("homography", t)
         except ValueError as err:
@@ -133,6 +150,23 @@ class EpipoleHomographyServo(Behaviour):
         a = clip_action(delta * v_F + (1 - delta) * v_H, delta * w_F + (1 - delta) * w_H, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
+
+    def _homography(self, t: float, H: np.ndarray, h13: float, h33: float, ax: float, ay: float,
+                    info: dict) -> tuple[float, float]:
+        """The homography block: the H law's tracking (agents/servo/homography_law.py) from t0 = tau,
+        with T1 = tau_h / 2, T2 = tau_h and g_t re-chosen from the heading measured from H until T1."""
+        p = self.params
+        if self.h_start is None:
+            self.h_start = (h13, h33, t)
+        h13_0, h33_0, t0 = self.h_start
+        T1, T2 = 0.5 * p.tau_h, p.tau_h
+        s = t - t0
+        gt = choose_gt(heading_from_h(H, np.asarray(p.plane_normal), ax, ay), h13_0, h33_0, ax, T1, T2, s) \
+            if s < T1 else self.gt
+        self.gt = gt
+        h13d, dh13d, h33d, dh33d, _ = desired_h(s, h13_0, h33_0, gt, T1, T2)
+        info.update(h13_d=h13d, h33_d=h33d, gt=gt)
+        return homography_control(dh13d - p.k13 * (h13 - h13d), dh33d - p.k33 * (h33 - h33d), h13, h33, ax, p.d_over_nz)
 
     def _epipolar(self, t: float, e23: float, e32: float, alpha: float, info: dict) -> tuple[float, float, str]:
         """The epipolar block: step 1 of agents/servo/epipolar.py, holding e^d = 0 after tau."""

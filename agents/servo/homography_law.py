@@ -82,14 +82,28 @@ def desired_h(t: float, h13_0: float, h33_0: float, gt: float, T1: float, T2: fl
     return 0.0, 0.0, 1.0, 0.0, "hold"
 
 
+def _desired_rates(ts: np.ndarray, h13_0: float, h33_0: float, gt: float, T1: float, T2: float) -> tuple[np.ndarray, np.ndarray]:
+    """(dh13^d/dt, h33^d) of ``desired_h`` at the times ``ts`` (t <= T2), vectorised for ``choose_gt``."""
+    ts = np.asarray(ts, dtype=float)
+    r1 = ts / T1
+    D = T2 - T1
+    r2 = (ts - T1) / D
+    first = ts <= T1
+    dh13 = np.where(first, (h13_0 - gt) * (2 * r1 - 2) / T1, -0.5 * gt * np.pi * np.sin(np.pi * r2) / D)
+    h33 = np.where(first, 0.5 * (1 - h33_0) * (r1 * r1 + 1) + 0.5 * (3 * h33_0 - 1),
+                   0.5 * (h33_0 - 1) * (r2 * r2 - 2 * r2 + 1) + 1)
+    return dh13, h33
+
+
 def choose_gt(phi: float, h13_0: float, h33_0: float, alpha: float, T1: float, T2: float, t0: float = 0.0,
               n: int = 301) -> float:
     """g_t such that the predicted final heading phi(T2) = phi(t0) + (1/ax) int_t0^T2 hdot13^d/h33^d
     is 0, with phi = phi(t0) measured now (t0 = 0 at the start; later t0 re-plans online)."""
+    ts = np.linspace(t0, T2, n)
+
     def integral(gt: float) -> float:
-        ts = np.linspace(t0, T2, n)
-        vals = np.array([desired_h(t, h13_0, h33_0, gt, T1, T2)[:4] for t in ts], dtype=float)
-        f = vals[:, 1] / vals[:, 2]
+        dh13, h33 = _desired_rates(ts, h13_0, h33_0, gt, T1, T2)
+        f = dh13 / h33
         return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(ts)))
     a0 = integral(0.0)
     a1 = integral(1.0) - a0  # the integral is linear in gt

@@ -8,8 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.servo._ground import centred_pixels, deck_pose, planar_epipoles, planar_fundamental
-from agents.servo.epipolar import decoupling_control, epipole_angles, epipole_jacobian, initial_e23_desired
+from agents.servo._ground import (centred_pixels, deck_pose, fit_planar_fundamental, planar_epipoles, planar_fundamental,
+                                  refine_planar_fundamental)
+from agents.servo.epipolar import (decoupling_control, depth_sensitivity, epipole_angles, epipole_jacobian,
+                                   initial_e23_desired)
 from servo_run import run_servo
 from servo_synth import ALPHA, K, box_points, pixels, unicycle_move
 
@@ -46,6 +48,50 @@ def test_planar_epipoles_from_pixels_match_the_geometry(pose):
     e23_true, e32_true = closed_form_epipoles(pose)
     assert inl.all()
     np.testing.assert_allclose([e23, e32], [e23_true, e32_true], rtol=1e-6, atol=1e-6)
+
+
+def test_sampson_refit_removes_most_of_the_linear_bias_and_keeps_exact_matches():
+    # 0.5 px noise, 60 points, the pair (pose A, target): the linear fit's e_32 is biased towards
+    # the image centre (measured -11 px over 100 draws); the Sampson refit on the inliers is not
+    P = box_points(60, 1)
+    pose = (-4.0, 1.5, -0.2)
+    ug, _ = pixels((0, 0, 0), P)
+    uc, _ = pixels(pose, P)
+    e32_true = closed_form_epipoles(pose)[1]
+    rng = np.random.default_rng(3)
+    lin, ref = [], []
+    for _ in range(60):
+        a = centred_pixels(ug + rng.normal(0, 0.5, ug.shape), K)
+        b = centred_pixels(uc + rng.normal(0, 0.5, uc.shape), K)
+        F0 = fit_planar_fundamental(a, b)
+        lin.append(planar_epipoles(F0)[0] - e32_true)
+        ref.append(planar_epipoles(refine_planar_fundamental(F0, a, b))[0] - e32_true)
+    assert np.mean(lin) < -6.0 and abs(np.mean(ref)) < 3.0, (np.mean(lin), np.mean(ref))
+    assert np.std(ref) < np.std(lin)
+    F = fit_planar_fundamental(centred_pixels(ug, K), centred_pixels(uc, K))
+    np.testing.assert_allclose(planar_epipoles(refine_planar_fundamental(F, centred_pixels(ug, K), centred_pixels(uc, K))),
+                               planar_epipoles(F), atol=1e-6)
+
+
+@PROP
+@given(behind, st.tuples(st.floats(-2.0, -0.2), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)))
+def test_depth_sensitivity_against_finite_differences(p1, p2):
+    # de_12/dv of the pair (initial p1, current p2) from e_12, e_21 and the true distance, with its sign
+    P = box_points(40)
+    rng = np.random.default_rng(0)
+
+    def e12_e21(a, b):
+        u1, z1 = pixels(a, P)
+        u2, z2 = pixels(b, P)
+        ok = (z1 > 0) & (z2 > 0)
+        F, _ = planar_fundamental(centred_pixels(u1[ok], K), centred_pixels(u2[ok], K), rng)
+        return planar_epipoles(F)
+
+    h = 1e-5
+    e12, e21 = e12_e21(p1, p2)
+    e12b, _ = e12_e21(p1, unicycle_move(p2, 1.0, 0.0, h))
+    rho12 = float(np.hypot(p1[0] - p2[0], p1[1] - p2[1]))
+    assert (e12b - e12) / h == pytest.approx(depth_sensitivity(e12, e21, ALPHA, rho12, 1e-12), rel=1e-3, abs=1e-3)
 
 
 @PROP
@@ -117,7 +163,7 @@ def test_metrics_report_the_ground_truth_errors_and_switches(tmp_path):
     run = load_run(tmp_path)
     x = run["state_robot"][-1, 0]
     assert run["metric_servo_position_error"][-1] == np.hypot(x[0], x[1])
-    assert run["metric_servo_heading_error"][-1] == abs(np.degrees(x[2]))
+    assert run["metric_servo_heading_error"][-1] == pytest.approx(abs(np.degrees(x[2])), rel=1e-12)  # atan2 wrap
     modes = run["info_mode"][1:, 0]
     n_sw = int(np.sum(np.diff(modes) != 0))
     assert run["metric_servo_switches"][-1] == n_sw > 0
@@ -125,8 +171,15 @@ def test_metrics_report_the_ground_truth_errors_and_switches(tmp_path):
     assert len(switch_events) == n_sw + 1  # + the first "start -> ..." event
 
 
-def test_half_pixel_noise_stays_within_the_stated_bound():
-    # measured (benchmarks/bench_servo_laws.py): 13-36 cm from four poses: the proportional desired
-    # trajectories of step 1 bring the robot near the target, where the epipoles lose their baseline
-    r = run_servo("servo_epipolar", POSES["A"][0], steps=400, overrides=("agents[0].sensors.camera.noise_px=0.5",))
-    assert r.pos_err < 0.40 and r.head_err < 5.0, (r.pos_err, r.head_err)
+# with 0.5 px noise the final error is bounded by the goal image's noise through e_13 (module
+# docstring, "Noise"): 1-sigma floor 2.7 cm from A, 4.7 cm from D along the axis; measured
+# (benchmarks/bench_servo_laws.py, 2 seeds): A 2.7-5.5 cm, D 2.0-4.7 cm, heading <= 0.25 deg
+NOISY = {"A": (POSES["A"][0], 0.08), "D_singular": (POSES["D_singular"][0], 0.10)}
+
+
+@pytest.mark.parametrize("key", sorted(NOISY))
+def test_half_pixel_noise_stays_within_the_stated_bound(key):
+    pose, bound = NOISY[key]
+    r = run_servo("servo_epipolar", pose, steps=400, overrides=("agents[0].sensors.camera.noise_px=0.5",))
+    assert r.pos_err < bound and r.head_err < 1.0, (r.pos_err, r.head_err)
+    assert r.modes[-1] == "depth"

@@ -55,7 +55,21 @@ def test_converges_noise_free(key):
     assert r.infos[-1]["delta"] == 0.0 and np.isnan(r.infos[-1]["e23"])  # no epipoles at the goal
 
 
+def test_homography_block_fixes_the_heading_step_1_leaves():
+    # step 1 cut to 1 s leaves the robot 0.17 rad off heading: a block that only drives h13 -> 0,
+    # h33 -> 1 would stop on the circle through the goal, 5 m x sin(0.17) = 0.85 m away; g_t chosen
+    # from the heading measured from H brings it to the goal
+    r = run_servo("servo_epipole_homography", [-4.0, 0.4, 0.2], steps=240,
+                  overrides=("agents[0].params.tau=1.0", "agents[0].params.tau_blend=1.0", "agents[0].params.tau_h=20"))
+    assert r.pos_err < 0.02 and r.head_err < 0.5, (r.pos_err, r.head_err)
+    assert r.modes == ["decoupling", "blend", "homography"]
+    assert abs(r.infos[20]["gt"]) > 50.0  # px: the heading correction is not small
+
+
 def test_converges_with_half_pixel_noise_to_the_stated_bound():
-    # measured (benchmarks/bench_servo_laws.py): 3.5-4.8 cm, 0.4-0.6 deg at pose A (two seeds)
+    # measured (benchmarks/bench_servo_laws.py, worst of 2 seeds, 5 poses): 0.3-1.9 cm, <= 0.24 deg
+    # (1.9 cm at A); rendered images + SIFT from A, B: 0.03-0.48 cm. Before g_t was chosen from H
+    # (module docstring): 1.1-7.3 cm and 11.8-19 cm
     r = run_servo("servo_epipole_homography", POSES["A"][0], steps=420, overrides=("agents[0].sensors.camera.noise_px=0.5",))
-    assert r.pos_err < 0.08 and r.head_err < 1.5, (r.pos_err, r.head_err)
+    assert r.pos_err < 0.04 and r.head_err < 0.5, (r.pos_err, r.head_err)
+    assert r.modes[-2:] == ["blend", "homography"]

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.servo._ground import centred_pixels, deck_pose, planar_homography
-from agents.servo.homography_law import (choose_gt, desired_h, h_outputs_jacobian, heading_from_h,
+from agents.servo.homography_law import (_desired_rates, choose_gt, desired_h, h_outputs_jacobian, heading_from_h,
                                          homography_control)
 from agents.vision.homography import planar_motion_homography
 from servo_run import run_servo
@@ -39,6 +39,22 @@ def test_planar_homography_from_pixels_is_the_decks_form(pose):
     np.testing.assert_allclose(H, deck_H(pose), rtol=1e-6, atol=1e-8)
     x, z, phi = deck_pose(pose, (0, 0, 0))
     assert heading_from_h(H, N_WALL, ALPHA, ALPHA) == pytest.approx(phi, abs=1e-9)
+
+
+@PROP
+@given(behind)
+def test_ransac_separates_the_plane_from_off_plane_points(pose):
+    # 30 wall points and 15 points in front of it (1/3 outliers): RANSAC finds the wall's H and
+    # exactly its points
+    rng = np.random.default_rng(2)
+    off = np.column_stack([rng.uniform(1.5, 3.0, 15), rng.uniform(-2, 2, 15), rng.uniform(0.1, 1.5, 15)])
+    P = np.concatenate([wall_points(30), off])
+    ug, zg = pixels((0, 0, 0), P)
+    uc, zc = pixels(pose, P)
+    H, inl = planar_homography(centred_pixels(ug, K), centred_pixels(uc, K), np.random.default_rng(0))
+    wall = np.arange(len(P)) < 30
+    assert np.array_equal(inl, wall)
+    np.testing.assert_allclose(H, deck_H(pose), rtol=1e-6, atol=1e-6)
 
 
 @PROP
@@ -79,6 +95,14 @@ def test_trajectories_are_continuous_and_reach_the_goal():
         f = [desired_h(s, h13_0, h33_0, gt, T1, T2) for s in (t, t + e)]
         assert (f[1][0] - f[0][0]) / e == pytest.approx(f[0][1], rel=1e-4)
         assert (f[1][2] - f[0][2]) / e == pytest.approx(f[0][3], rel=1e-4)
+
+
+def test_vectorised_rates_are_the_trajectories():
+    ts = np.linspace(0.0, 30.0, 97)
+    ref = np.array([desired_h(t, 150.0, 1.8, -40.0, 15.0, 30.0)[:4] for t in ts])
+    dh13, h33 = _desired_rates(ts, 150.0, 1.8, -40.0, 15.0, 30.0)
+    np.testing.assert_allclose(dh13, ref[:, 1], atol=1e-12)
+    np.testing.assert_allclose(h33, ref[:, 2], atol=1e-12)
 
 
 def test_gt_makes_the_predicted_final_heading_zero():
