@@ -77,7 +77,7 @@ def centred_pixels(uv: np.ndarray, K: np.ndarray) -> np.ndarray:
     forms assume square axes)."""
     K = np.asarray(K, dtype=float)
     if abs(K[0, 1]) > 1e-9:
-        raise ValueError("camera skew must be 0 for the ground-robot servo laws")
+        raise ValueError("camera skew must be 0 for the planar-motion servo laws (ground robots, FoV homography)")
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     return uv - K[:2, 2]
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.observations import CameraReading
+from agents.servo._ground import centred_pixels  # noqa: F401 - one frame conversion for every servo law
 from agents.vision import features
 from agents.vision.homography import estimate_homography_robust, homography_dlt
 
@@ -33,14 +34,6 @@ def match_readings(a: CameraReading, b: CameraReading, ratio: float = 0.8) -> tu
     """Matched pixel coordinates (N, 2), (N, 2) of two camera readings, by descriptor."""
     i1, i2 = match_descriptors(a.desc, b.desc, ratio)
     return np.asarray(a.uv, float)[i1], np.asarray(b.uv, float)[i2]
-
-
-def centred_pixels(uv: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Framework pixels (u, v) -> the deck's centred pixels (u - u0, v - v0) (skew must be 0)."""
-    K = np.asarray(K, float)
-    if abs(K[0, 1]) > 1e-12:
-        raise ValueError("centred_pixels: the planar-motion homography laws need a camera without skew")
-    return np.asarray(uv, float) - K[:2, 2]
 
 
 def planar_homography(p_goal: np.ndarray, p_cur: np.ndarray, robust: bool = False,
