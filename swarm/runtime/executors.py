@@ -65,6 +65,23 @@ class Executor:
     def close(self) -> None:
         pass
 
+    def _fail(self, i: int, error: str) -> None:
+        """Take agent i out of the run and report it (once)."""
+        if self.active[i]:
+            self.active[i] = False
+            self.failures.append(AgentFailure(i, self.specs[i].id, error))
+
+    def _abort_start(self, what: str) -> None:
+        """An agent that cannot even start is a broken scenario: close everything and raise one
+        AgentStartError naming each failed agent with the last line of its error."""
+        if not self.failures:
+            return
+        errors = "; ".join(f"{f.agent}: {f.error.strip().splitlines()[-1]}" for f in self.failures)
+        failures = self.failures
+        self.close()
+        self.failures = failures
+        raise AgentStartError(f"{what}: {errors}")
+
     def __enter__(self) -> "Executor":
         return self
 

@@ -35,7 +35,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
-from swarm.runtime.executors import AgentFailure, AgentStartError, Executor, agent_rng
+from swarm.runtime.executors import Executor, agent_rng
 
 
 def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes, seed: int) -> None:
@@ -108,18 +108,7 @@ class Processes(Executor):
         for i, frame in replies.items():
             if frame is not None and frame[0] != "ready":
                 self._fail(i, frame[1])
-        if self.failures:
-            # An agent that cannot even start is a broken scenario: report it and stop.
-            errors = "; ".join(f"{f.agent}: {f.error.strip().splitlines()[-1]}" for f in self.failures)
-            failures = self.failures
-            self.close()
-            self.failures = failures
-            raise AgentStartError(f"agent processes failed to start: {errors}")
-
-    def _fail(self, i: int, error: str) -> None:
-        if self.active[i]:
-            self.active[i] = False
-            self.failures.append(AgentFailure(i, self.specs[i].id, error))
+        self._abort_start("agent processes failed to start")
 
     def _died(self, i: int) -> None:
         self.procs[i].join(5.0)

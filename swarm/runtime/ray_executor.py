@@ -27,7 +27,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
-from swarm.runtime.executors import AgentFailure, AgentStartError, Executor, agent_rng
+from swarm.runtime.executors import Executor, agent_rng
 
 
 class AgentGroupWorker:
@@ -123,17 +123,7 @@ class RayExecutor(Executor):
                 continue
             for k, tb in decode(r)[1].items():
                 self._fail(chunk[int(k)], tb)
-        if self.failures:
-            errors = "; ".join(f"{f.agent}: {f.error.strip().splitlines()[-1]}" for f in self.failures)
-            failures = self.failures
-            self.close()
-            self.failures = failures
-            raise AgentStartError(f"ray actors failed to start agents: {errors}")
-
-    def _fail(self, i: int, error: str) -> None:
-        if self.active[i]:
-            self.active[i] = False
-            self.failures.append(AgentFailure(i, self.specs[i].id, error))
+        self._abort_start("ray actors failed to start agents")
 
     def _gather(self, refs: list) -> list[bytes | None]:
         """ray.get each ref; an actor that died fails every agent it held."""
