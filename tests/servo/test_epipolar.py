@@ -183,3 +183,15 @@ def test_half_pixel_noise_stays_within_the_stated_bound(key):
     r = run_servo("servo_epipolar", pose, steps=400, overrides=("agents[0].sensors.camera.noise_px=0.5",))
     assert r.pos_err < bound and r.head_err < 1.0, (r.pos_err, r.head_err)
     assert r.modes[-1] == "depth"
+
+
+RENDERED = ("agents[0].sensors.camera.render=true", "agents[0].params.features=image",
+            "agents[0].sensors.camera.image_noise=2.0", "seed=0")
+
+
+def test_converges_from_rendered_images_with_sift():
+    # SIFT on rendered 640x480 images with 2 grey levels of noise (the Vision pipeline, no true
+    # ids): measured 0.74 cm / 0.24 deg from B (2 min); from A 8.8 cm / 1.6 deg (the note's table)
+    r = run_servo("servo_epipolar", [-5.0, -1.0, 0.3], steps=400, overrides=RENDERED)
+    assert r.pos_err < 0.03 and r.head_err < 1.0, (r.pos_err, r.head_err)
+    assert r.modes[0] == "decoupling" and r.modes[-1] == "depth"

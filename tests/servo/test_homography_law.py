@@ -134,3 +134,13 @@ def test_converges_with_half_pixel_noise_to_the_stated_bound():
     # measured (benchmarks/bench_servo_laws.py): 1.9-2.4 cm, 0.18-0.23 deg from four poses
     r = run_servo("servo_homography", POSES["A"], steps=330, overrides=("agents[0].sensors.camera.noise_px=0.5",))
     assert r.pos_err < 0.04 and r.head_err < 0.5, (r.pos_err, r.head_err)
+
+
+def test_converges_from_rendered_images_with_sift():
+    # SIFT on rendered 640x480 images of the textured wall with 2 grey levels of noise: measured
+    # 0.42 cm / 0.05 deg from A
+    r = run_servo("servo_homography", POSES["A"], steps=400,
+                  overrides=("agents[0].sensors.camera.render=true", "agents[0].params.features=image",
+                             "agents[0].sensors.camera.image_noise=2.0", "seed=0"))
+    assert r.pos_err < 0.02 and r.head_err < 0.5, (r.pos_err, r.head_err)
+    assert r.modes == ["track_T1", "track_T2", "hold"]
