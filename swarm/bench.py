@@ -171,23 +171,28 @@ def bench_world_sensing(quick: bool = False) -> list[dict]:
     return rows
 
 
+def _mpe_agent_steps(quick: bool, n: int = 30) -> float | None:
+    """Agent-steps/s of mpe2's simple_spread_v3 with n agents and fixed random actions (None:
+    mpe2 is not installed)."""
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        return None
+    env = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+    env.reset(seed=0)
+    acts = {a: env.action_space(a).sample() for a in env.agents}
+    rate = _rate(lambda: env.step(acts), 1.0 if quick else 3.0) * n
+    env.close()
+    return rate
+
+
 def bench_inprocess_vs_mpe(quick: bool = False) -> list[dict]:
     sim = _consensus(30, "inprocess")
     ours = _rate(sim.step, 1.0 if quick else 3.0) * 30
     sim.close()
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+    theirs = _mpe_agent_steps(quick)
+    if theirs is None:
         return [{"N": 30, "ours agent-steps/s": ours, "mpe2": "not installed (pip install mpe2)"}]
-    env = simple_spread_v3.parallel_env(N=30, max_cycles=10**9, continuous_actions=True)
-    env.reset(seed=0)
-    acts = {a: env.action_space(a).sample() for a in env.agents}
-
-    def mpe_step():
-        env.step(acts)
-
-    theirs = _rate(mpe_step, 1.0 if quick else 3.0) * 30
-    env.close()
     return [{"N": 30, "ours agent-steps/s": ours, "mpe2 simple_spread_v3 agent-steps/s": theirs,
              "ratio": ours / theirs, "goal": ">= 10"}]
 
@@ -202,15 +207,9 @@ def bench_env_vs_mpe(quick: bool = False) -> list[dict]:
     acts = {a: env.action_space(a).sample() for a in env.agents}
     ours = _rate(lambda: env.step(acts), 1.0 if quick else 3.0) * 30
     env.close()
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
-        return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2": "not installed"}]
-    mpe = simple_spread_v3.parallel_env(N=30, max_cycles=10**9, continuous_actions=True)
-    mpe.reset(seed=0)
-    macts = {a: mpe.action_space(a).sample() for a in mpe.agents}
-    theirs = _rate(lambda: mpe.step(macts), 1.0 if quick else 3.0) * 30
-    mpe.close()
+    theirs = _mpe_agent_steps(quick)
+    if theirs is None:
+        return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2": "not installed (pip install mpe2)"}]
     return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2 simple_spread_v3 agent-steps/s": theirs, "ratio": ours / theirs}]
 
 

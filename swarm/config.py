@@ -329,6 +329,9 @@ def validate(raw: dict) -> Scenario:
             if skind not in SENSORS:
                 raise ConfigError(f"{_fmt_path(at + ['sensors', sname, 'kind'])}: expected one of {sorted(SENSORS)}, got {skind!r}")
             g.sensors[sname] = msgspec.to_builtins(convert({**sraw, "kind": skind}, SENSORS[skind].Params, at + ["sensors", sname]))
+            missing = SENSORS[skind].scenario_error(g.sensors[sname], sc.world)
+            if missing is not None:
+                raise ConfigError(f"{_fmt_path(at + ['sensors', sname, missing[0]])}: {missing[1]}")
         if g.behaviour not in known:
             raise ConfigError(f"{_fmt_path(at + ['behaviour'])}: expected one of {sorted(known)}, got {g.behaviour!r}")
         g.params = msgspec.to_builtins(convert(g.params, known[g.behaviour].Params, at + ["params"]))

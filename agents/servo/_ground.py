@@ -55,14 +55,20 @@ MODE_NAMES = {v: k for k, v in MODES.items()}
 # frame conversions
 
 
-def goal_view(spec, sensor: str, law: str, param: str = "camera"):
-    """The reading of ``sensor`` in the agent's first goal view, with one-line errors when the
-    scenario gives no such sensor (named by the law's ``params.<param>``) or no goal."""
+def require_sensor(spec, sensor: str, param: str = "camera") -> None:
+    """A one-line error when the agent has no sensor of that name (named by ``params.<param>``)."""
     if sensor not in spec.sensors:
-        raise ValueError(f"{spec.id}: params.{param}: no sensor {sensor!r}; it has {sorted(spec.sensors)}")
+        raise ValueError(f"{spec.id}: params.{param}: no sensor {sensor!r}; the agent has {sorted(spec.sensors)}")
+
+
+def goal_view(spec, sensor: str, law: str, param: str = "camera", index: int = 0):
+    """The reading of ``sensor`` in the agent's goal view ``index`` (the first by default), with
+    one-line errors when the scenario gives no such sensor (named by the law's
+    ``params.<param>``) or no goal."""
+    require_sensor(spec, sensor, param)
     if not spec.goal_views:
-        raise ValueError(f"{spec.id}: {law} needs a goal (goal: {{pose: [x, y, theta]}})")
-    return spec.goal_views[0][sensor]
+        raise ValueError(f"{spec.id}: {law} needs a goal image (scenario `goal: {{pose: [x, y, theta]}}`)")
+    return spec.goal_views[index][sensor]
 
 
 def deck_pose(pose_xytheta: np.ndarray, target_xytheta: np.ndarray) -> tuple[float, float, float]:

@@ -95,6 +95,7 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.servo._ground import goal_view
 from agents.servo._planar_target import centred_pixels, match_descriptors, planar_homography
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
@@ -200,11 +201,7 @@ class _FovBase(Behaviour):
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        if p.camera not in spec.sensors:
-            raise ValueError(f"{spec.id}: params.camera: no sensor {p.camera!r}; the agent has {sorted(spec.sensors)}")
-        if not spec.goal_views:
-            raise ValueError(f"{spec.id}: {self.name} needs a goal image (scenario `goal: {{pose: ...}}`)")
-        g = spec.goal_views[-1][p.camera]
+        g = goal_view(spec, p.camera, self.name, index=-1)
         if len(g.uv) < 4:
             raise ValueError(f"{spec.id}: the goal image shows {len(g.uv)} target features, at least 4 needed")
         self.K = np.asarray(g.K, float)

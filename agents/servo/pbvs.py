@@ -30,6 +30,7 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.servo._ground import goal_view, require_sensor
 from agents.servo._planar_target import (camera_twist_to_body, lift_to_plane, match_descriptors, normalised,
                                          planar_pose, rotation_log, scale_twist)
 from comms.messages import Message
@@ -41,8 +42,7 @@ def mount_of(spec: AgentSpec, camera: str) -> np.ndarray:
     """T_body_camera of the named camera sensor of this agent (from its scenario block)."""
     from swarm.sensing.sensors import Mount
 
-    if camera not in spec.sensors:
-        raise ValueError(f"{spec.id}: params.camera: no sensor {camera!r}; the agent has {sorted(spec.sensors)}")
+    require_sensor(spec, camera)
     return msgspec.convert(spec.sensors[camera].get("mount", {}), Mount).transform()
 
 
@@ -50,9 +50,7 @@ class GoalTarget:
     """The goal image's features and their 3D points on the target plane (goal camera frame)."""
 
     def __init__(self, spec: AgentSpec, camera: str, n: tuple[float, float, float], d: float) -> None:
-        if not spec.goal_views:
-            raise ValueError(f"{spec.id}: needs a goal image (scenario `goal: {{pose: ...}}`)")
-        g = spec.goal_views[-1][camera]
+        g = goal_view(spec, camera, spec.behaviour, index=-1)
         if len(g.uv) < 4:
             raise ValueError(f"{spec.id}: the goal image shows {len(g.uv)} features, at least 4 needed")
         self.K = np.asarray(g.K, float)

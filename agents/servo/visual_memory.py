@@ -57,6 +57,7 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.servo._ground import require_sensor
 from agents.servo._planar_target import image_error, match_descriptors
 from agents.vision.essential import essential_from_fundamental, recover_pose_from_essential
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
@@ -153,8 +154,7 @@ class VisualMemory(Behaviour):
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        if p.camera not in spec.sensors:
-            raise ValueError(f"{spec.id}: params.camera: no sensor {p.camera!r}; the agent has {sorted(spec.sensors)}")
+        require_sensor(spec, p.camera)
         if len(spec.goal_views) < 2:
             raise ValueError(f"{spec.id}: visual_memory_nav needs a taught route (`goal: {{path: [...]}}`, >= 2 key poses)")
         if p.v_min > p.v_max:

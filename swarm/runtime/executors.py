@@ -89,6 +89,21 @@ class Executor:
         self.close()
 
 
+class RemoteExecutor(Executor):
+    """An executor whose agents run elsewhere (processes, Ray): ``submit`` hands the frames out
+    and returns, ``collect`` reads the answers; ``step`` is the two."""
+
+    def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
+        self.submit(obs, inboxes)
+        return self.collect()
+
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+        raise NotImplementedError
+
+    def collect(self) -> list[Decision | None]:
+        raise NotImplementedError
+
+
 class InProcess(Executor):
     """All behaviours in the caller's process, stepped in agent order."""
 

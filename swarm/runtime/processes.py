@@ -35,7 +35,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
-from swarm.runtime.executors import Executor, agent_rng
+from swarm.runtime.executors import RemoteExecutor, agent_rng
 
 
 def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes, seed: int) -> None:
@@ -73,7 +73,7 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
             return
 
 
-class Processes(Executor):
+class Processes(RemoteExecutor):
     """One process per agent; see the module docstring."""
 
     name = "processes"
@@ -141,10 +141,6 @@ class Processes(Executor):
             self.bytes_received += len(data)
             out[i] = decode(data)
         return out
-
-    def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
-        self.submit(obs, inboxes)
-        return self.collect()
 
     def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
         """Write every live agent's frame; the agents think while the caller goes on."""

@@ -27,7 +27,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
-from swarm.runtime.executors import Executor, agent_rng
+from swarm.runtime.executors import RemoteExecutor, agent_rng
 
 
 class AgentGroupWorker:
@@ -77,7 +77,7 @@ def ray_available() -> bool:
     return True
 
 
-class RayExecutor(Executor):
+class RayExecutor(RemoteExecutor):
     """Agents grouped into Ray actors; see the module docstring."""
 
     name = "ray"
@@ -140,10 +140,6 @@ class RayExecutor(Executor):
                     self._fail(i, f"ray actor holding {', '.join(self.specs[j].id for j in chunk)} {what}: {type(e).__name__}: {e}")
                 out.append(None)
         return out
-
-    def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
-        self.submit(obs, inboxes)
-        return self.collect()
 
     def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
         """Send every actor its agents' frames (remote calls: they run while the caller goes on)."""

@@ -56,6 +56,12 @@ class Sensor:
     def __init__(self, params: msgspec.Struct) -> None:
         self.p = params
 
+    @classmethod
+    def scenario_error(cls, params: dict[str, Any], world: Any) -> tuple[str, str] | None:
+        """What this sensor's validated ``params`` need from the scenario's ``world`` block and
+        do not get, as (param name, message), or None (checked once, by swarm.config.validate)."""
+        return None
+
     def observe(self, T_world_body: np.ndarray, world: Any, agents: np.ndarray, rng: np.random.Generator,
                 states: np.ndarray | None = None, body: Any = None) -> list[tuple[Any, dict[str, Any]]]:
         """Readings and truths for robots ``agents`` (global indices) at poses ``T_world_body``.
@@ -229,6 +235,12 @@ class Bearing(Sensor):
         render_every: PosInt = 1
         image_noise: NonNeg = 0.0
         blur: NonNeg = 0.0
+
+    @classmethod
+    def scenario_error(cls, params: dict[str, Any], world: Any) -> tuple[str, str] | None:
+        if params.get("render") and not world.planes:
+            return "render", "true needs textured planes in world.planes (walls, boxes...)"
+        return None
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         lm = world.landmarks

@@ -130,3 +130,11 @@ def test_a_floor_around_the_camera_is_seen_in_every_column_at_its_range():
     for v in (100, 130, 179):
         np.testing.assert_allclose(z[v], 0.5 * f / (v - v0), rtol=1e-9)  # tan(el) = -0.5 / range
     assert np.all(np.isinf(z[: int(v0)]))                                  # above the horizon: nothing
+
+
+def test_a_rendering_bearing_sensor_without_planes_is_a_config_error():
+    from swarm import config
+    from swarm.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"agents\[0\]\.sensors\.bearing\.render: true needs textured planes"):
+        config.load("servo_trifocal", ["world.planes=[]", "agents[0].sensors.bearing.render=true"])
