@@ -18,7 +18,7 @@ Example::
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar, Union
 
 import msgspec
 import numpy as np
@@ -120,6 +120,53 @@ def encode(obj: Any) -> bytes:
 def decode(data: bytes | memoryview) -> Any:
     """Decode bytes written by :func:`encode`; records come back as their own classes."""
     return _revive(_DECODER.decode(data))
+
+
+def _array_hook(tp: type, obj: Any) -> Any:
+    if tp is np.ndarray:
+        return obj  # arrays arrive through the extension hook; anything else stays as it was sent
+    raise TypeError(f"cannot decode a {tp!r} field")
+
+
+class TypedDecoder:
+    """Decode frames of a known layout with msgspec's typed decoder: records at typed positions
+    are rebuilt in C, with no Python walk over the tree (what :func:`decode` does).
+
+    ``layout(R)`` gives the frame's type, where ``R`` is the union of every registered record
+    class, e.g. ``lambda R: tuple[str, list[R]]``. A frame that does not fit the layout (a record
+    class registered after the decoder was built, a field holding another type than its
+    annotation says, another kind of frame) is decoded by :func:`decode` instead, so the result is
+    what the generic codec gives. Records inside ``Any`` positions come back as plain dicts: pass
+    those parts through :func:`revive`.
+    """
+
+    def __init__(self, layout: Callable[[Any], Any]) -> None:
+        self.layout = layout
+        self._build()
+
+    def _build(self) -> None:
+        self._known = len(_REGISTRY)
+        records = Union[tuple(_REGISTRY.values())]  # noqa: UP007 - built at run time
+        try:
+            self._decoder = msgspec.msgpack.Decoder(self.layout(records), ext_hook=_ext_hook, dec_hook=_array_hook)
+        except TypeError:  # a record class whose annotations msgspec cannot type: generic decoding
+            self._decoder = None
+
+    def decode(self, data: bytes | memoryview) -> Any:
+        if self._decoder is None:
+            return decode(data)
+        try:
+            return self._decoder.decode(data)
+        except msgspec.ValidationError:
+            if len(_REGISTRY) != self._known:
+                self._build()
+                return self.decode(data)
+            return decode(data)
+
+
+def revive(obj: Any) -> Any:
+    """Rebuild the records in a tree of plain dicts and lists (a part decoded as ``Any``)."""
+    return _revive(obj)
 
 
 def record_types() -> dict[str, type[Record]]:

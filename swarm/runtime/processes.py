@@ -3,8 +3,11 @@
 Each agent runs in its own process (spawn start method: no state inherited from the parent).
 Frames are bytes written by the codec of comms.messages (no pickle on the data path):
 
-    coordinator -> worker   ["step", observation, inbox]  |  ["stop"]
-    worker -> coordinator   ["ok", decision]  |  ["error", traceback]
+    coordinator -> worker   step frame (swarm.runtime.frames)  |  ["stop"]
+    worker -> coordinator   ["ready"]  |  ok reply  |  ["error", traceback]
+
+Step frames and ok replies are decoded by type (swarm.runtime.frames), the rest by the generic
+codec.
 
 Why pipes (``swarm bench transports``, 2 cores): shared memory with a semaphore pair per worker
 has a faster bare floor (1.5-3x) and ZeroMQ ipc sockets one within 0.6-1.3x of pipes, but the
@@ -35,6 +38,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
+from swarm.runtime import frames
 from swarm.runtime.executors import RemoteExecutor, agent_rng
 
 
@@ -48,6 +52,7 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
         spec = decode(spec_bytes)
         behaviour = load_behaviour_class(module, qualname)()
         behaviour.reset(spec, agent_rng(seed, spec.index))
+        steps = frames.step_decoder()
         gc.freeze()  # modules and the behaviour's state live for the run: keep the collector off them
         conn.send_bytes(encode(["ready"]))
     except Exception:
@@ -55,19 +60,19 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
         return
     while True:
         try:
-            frame = decode(conn.recv_bytes())
+            frame = steps.decode(conn.recv_bytes())
         except (EOFError, OSError):
             return
         if frame[0] == "stop":
             return
         try:
-            d = behaviour.step(frame[1], frame[2])
+            d = behaviour.step(*frames.step_of(frame))
             if not isinstance(d, Decision):
                 raise TypeError(f"step returned {type(d).__name__}, expected a Decision")
-            conn.send_bytes(encode(["ok", d]))
+            conn.send_bytes(encode(frames.ok_reply(d)))
         except Exception:
             try:
-                conn.send_bytes(encode(["error", traceback.format_exc()]))
+                conn.send_bytes(encode(frames.error_reply(traceback.format_exc())))
             except (BrokenPipeError, OSError):
                 pass
             return
@@ -103,6 +108,7 @@ class Processes(RemoteExecutor):
             child.close()
             self.procs.append(p)
             self.conns.append(parent)
+        self._replies = frames.reply_decoder()  # after behaviour_path imported the behaviours and their records
         start_timeout = self.start_timeout if self.start_timeout is not None else 60.0 + 5.0 * len(specs)
         replies = self._collect(list(range(len(specs))), start_timeout)
         for i, frame in replies.items():
@@ -139,7 +145,7 @@ class Processes(RemoteExecutor):
                 out[i] = None
                 continue
             self.bytes_received += len(data)
-            out[i] = decode(data)
+            out[i] = self._replies.decode(data)
         return out
 
     def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
@@ -147,7 +153,7 @@ class Processes(RemoteExecutor):
         self.failures = []
         self._live = [i for i in range(len(self.specs)) if self.active[i]]
         for i in self._live:
-            data = encode(["step", obs[i], inboxes[i]])
+            data = encode(frames.step_frame(obs[i], inboxes[i]))
             try:
                 self.conns[i].send_bytes(data)
                 self.bytes_sent += len(data)
@@ -162,7 +168,7 @@ class Processes(RemoteExecutor):
             if frame is None:
                 continue
             if frame[0] == "ok":
-                out[i] = frame[1]
+                out[i] = frames.decision_of(frame)
             else:
                 self._fail(i, frame[1])
                 self.procs[i].join(1.0)

@@ -3,9 +3,9 @@
 Agents are grouped into actors (``agents_per_actor``; by default about one actor per CPU of the
 cluster), so a tick costs one remote call per actor, not one per agent. Each call carries bytes
 written by the codec of comms.messages (observations and inboxes in, decisions out), exactly the
-frames of the ``processes`` executor; message routing stays in the tick. The behaviours, their
-seeds and their inputs are the same as on the other executors, so the trajectories are the same
-to the bit.
+frames of the ``processes`` executor (swarm.runtime.frames); message routing stays in the tick.
+The behaviours, their seeds and their inputs are the same as on the other executors, so the
+trajectories are the same to the bit.
 
 Address: ``--address ADDR`` (or ``SWARM_RAY_ADDRESS``) joins an existing cluster; without one a
 local Ray is started for the run (loopback node address, no dashboard) and shut down after. Ray
@@ -27,6 +27,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
+from swarm.runtime import frames
 from swarm.runtime.executors import RemoteExecutor, agent_rng
 
 
@@ -48,24 +49,25 @@ class AgentGroupWorker:
                 b = None
                 self.errors[len(self.behaviours)] = traceback.format_exc()
             self.behaviours.append(b)
+        self._steps = frames.batch_step_decoder()
 
     def ready(self) -> bytes:
         return encode(["ready", {str(k): v for k, v in self.errors.items()}])
 
     def step(self, frame: bytes) -> bytes:
-        """frame: [[obs, inbox] or None per agent] -> [["ok", decision] | ["error", tb] | None]."""
+        """frame: [step frame or None per agent] -> [ok reply | error reply | None] (swarm.runtime.frames)."""
         out = []
-        for b, item in zip(self.behaviours, decode(frame)):
+        for b, item in zip(self.behaviours, self._steps.decode(frame)):
             if item is None or b is None:
                 out.append(None)
                 continue
             try:
-                d = b.step(item[0], item[1])
+                d = b.step(*frames.step_of(item))
                 if not isinstance(d, Decision):
                     raise TypeError(f"step returned {type(d).__name__}, expected a Decision")
-                out.append(["ok", d])
+                out.append(frames.ok_reply(d))
             except Exception:
-                out.append(["error", traceback.format_exc()])
+                out.append(frames.error_reply(traceback.format_exc()))
         return encode(out)
 
 
@@ -117,6 +119,7 @@ class RayExecutor(RemoteExecutor):
         for chunk in self.chunks:
             entries = [(*behaviour_path(specs[i].behaviour), encode(specs[i])) for i in chunk]
             self.actors.append(remote.options(name=None).remote(entries, seed))
+        self._replies = frames.batch_reply_decoder()  # after behaviour_path imported the behaviours' records
         readies = self._gather([a.ready.remote() for a in self.actors])
         for chunk, r in zip(self.chunks, readies):
             if r is None:
@@ -146,7 +149,7 @@ class RayExecutor(RemoteExecutor):
         self.failures = []
         self._refs = []
         for actor, chunk in zip(self.actors, self.chunks):
-            items = [[obs[i], inboxes[i]] if self.active[i] else None for i in chunk]
+            items = [frames.step_frame(obs[i], inboxes[i]) if self.active[i] else None for i in chunk]
             self._refs.append(actor.step.remote(encode(items)))
 
     def collect(self) -> list[Decision | None]:
@@ -156,11 +159,11 @@ class RayExecutor(RemoteExecutor):
         for chunk, data in zip(self.chunks, self._gather(refs)):
             if data is None:
                 continue
-            for i, r in zip(chunk, decode(data)):
+            for i, r in zip(chunk, self._replies.decode(data)):
                 if r is None:
                     continue
                 if r[0] == "ok":
-                    out[i] = r[1]
+                    out[i] = frames.decision_of(r)
                 else:
                     self._fail(i, r[1])
         return out
