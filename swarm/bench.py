@@ -2,7 +2,9 @@
 
 - ``tick_processes``: tick rate of heading_consensus on the processes executor at N = 8 and 32,
   against the bare lockstep floor of the same transport (coordinator and echo workers exchanging
-  frames of the same sizes with no work). Goal: at least 0.5 of the floor.
+  frames of the same sizes with no work). Goal: at least 0.5 of the floor. Also the executor
+  alone (one tick's frames sent and answered again and again: the agents' side and the codec,
+  without world, sensing, graph or routing), to split the gap between the two.
 - ``transports``: the lockstep floors of multiprocessing pipes, shared memory + semaphores and
   ZeroMQ ipc sockets at N = 8 and 32, relative to pipes (how the executor's transport was chosen).
 - ``world_sensing``: world step + pinhole sensing + graph for N = 100 and 1000 robots and 200
@@ -40,14 +42,14 @@ def _rate(fn: Callable[[], None], min_time: float = 1.0, min_reps: int = 3) -> f
             return n / dt
 
 
-def _compare(fa: Callable[[], None], fb: Callable[[], None], seconds: float, rounds: int = 4) -> tuple[float, float]:
-    """Rates of ``fa`` and ``fb`` measured in alternation, best of ``rounds`` each, so that load
-    from other processes on the machine hits both alike."""
-    ra, rb = [], []
+def _compare(*fns: Callable[[], None], seconds: float, rounds: int = 4) -> tuple[float, ...]:
+    """Rates of ``fns`` measured in alternation, best of ``rounds`` each, so that load from other
+    processes on the machine hits them alike."""
+    best = [0.0] * len(fns)
     for _ in range(rounds):
-        ra.append(_rate(fa, seconds / rounds))
-        rb.append(_rate(fb, seconds / rounds))
-    return max(ra), max(rb)
+        for i, f in enumerate(fns):
+            best[i] = max(best[i], _rate(f, seconds / rounds))
+    return tuple(best)
 
 
 def _consensus(n: int, executor: str, steps: int = 100000):
@@ -73,11 +75,23 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
         up = ex.bytes_sent / sim.k / n
         down = ex.bytes_received / sim.k / n
         lockstep, stop = start_pipe(n, int(up), int(down))
-        # in alternation, best of each: load from elsewhere on the machine hits both alike
-        rate, floor = _compare(sim.step, lockstep, 2.0 if quick else 8.0)
+        # the executor alone: this tick's frames, sent and answered again and again, with no world,
+        # sensing, graph or routing (the share of the tick that is the agents' side and the codec)
+        obs, _ = sim.sensing.observe(sim.world, sim.sensing_rng)
+        inbox = sim.router.deliver(sim.k)
+        sim.router.send(sim.k, sim.graph(), [d.outbox if d is not None else [] for d in ex.step(obs, inbox)])
+        inbox = sim.router.deliver(sim.k + 1)
+
+        def executor_only() -> None:
+            ex.submit(obs, inbox)
+            ex.collect()
+
+        # in alternation, best of each: load from elsewhere on the machine hits them alike
+        rate, alone, floor = _compare(sim.step, executor_only, lockstep, seconds=3.0 if quick else 12.0)
         sim.close()
         stop()
         rows.append({"N": n, "ticks/s": rate, "floor ticks/s": floor, "ratio": rate / floor, "goal": ">= 0.5",
+                     "executor alone/s": alone, "alone/floor": alone / floor,
                      "bytes/agent/tick": f"{up:.0f} up, {down:.0f} down"})
     return rows
 
@@ -164,7 +178,7 @@ def bench_world_sensing(quick: bool = False) -> list[dict]:
             th1 = x[:, 2] + 0.1 * 0.1
             x = np.stack([x[:, 0] + 2.0 * (np.sin(th1) - s), x[:, 1] - 2.0 * (np.cos(th1) - c), th1], -1)
 
-        r_ours, r_bare = _compare(ours, bare, 2.0 if quick else 8.0)
+        r_ours, r_bare = _compare(ours, bare, seconds=2.0 if quick else 8.0)
         rows.append({"N": n, "landmarks": 200, "ours steps/s": r_ours, "bare numpy steps/s": r_bare,
                      "slowdown": r_bare / r_ours, "goal": "<= 1.5"})
         sim.close()
