@@ -4,7 +4,9 @@ Each plane is a textured parallelogram in the world. Its texture is warped into 
 plane-induced homography G = K [R r_u, R r_v, R c + t] (texture pixel -> image pixel; [R | t] is
 world -> camera, i.e. inv(T_world_camera)), and a per-pixel depth z = (n . p0) / (n . K^-1 [u v 1])
 (n the plane normal and p0 a plane point in camera coordinates) gives a z-buffer and discards what
-lies behind the camera. Optional Gaussian blur and pixel noise; deterministic for a seed.
+lies behind the camera. Textures are prefiltered: each pixel samples the mip level (box-filtered
+pyramid) of its footprint, so distant or oblique planes do not alias. Optional Gaussian blur and
+pixel noise; deterministic for a seed.
 
 ``render_panorama`` is the omnidirectional camera (a cylindrical projection, column = azimuth):
 see the section "omnidirectional (panoramic) camera" below for its frame and sign conventions.
@@ -265,6 +267,26 @@ def _flatten(scene: Iterable[object]) -> list[TexturedPlane]:
     return out
 
 
+_PYRAMIDS: "weakref.WeakKeyDictionary[TexturedPlane, list[tuple[np.ndarray, np.ndarray]]]" = weakref.WeakKeyDictionary()
+
+
+def _pyramid(plane: TexturedPlane) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(texture, alpha) mip levels of a plane, level 0 the texture itself, down to ~8 texels."""
+    hit = _PYRAMIDS.get(plane)
+    if hit is None:
+        tex = plane.texture
+        a = plane.alpha if plane.alpha is not None else np.full(tex.shape[:2], 255, np.uint8)
+        hit = [(tex, a)]
+        while min(hit[-1][0].shape[:2]) >= 16 and len(hit) < 8:
+            t, al = hit[-1]
+            # box filter (the classic mipmap): each level spans the whole plane, its texel i
+            # centred at (i + 0.5) / width like level 0's; alpha becomes coverage (> 127: half)
+            size = ((t.shape[1] + 1) // 2, (t.shape[0] + 1) // 2)
+            hit.append((cv2.resize(t, size, interpolation=cv2.INTER_AREA), cv2.resize(al, size, interpolation=cv2.INTER_AREA)))
+        _PYRAMIDS[plane] = hit
+    return hit
+
+
 def _rasterise(
     K: np.ndarray, image_size: tuple[int, int], T_world_camera: np.ndarray, scene: Iterable[TexturedPlane],
     background: Sequence[int], near: float,
@@ -279,8 +301,6 @@ def _rasterise(
     img[:] = np.asarray(background, dtype=np.uint8)
     zbuf = np.full((h, w), np.inf)
     for plane in _flatten(scene):
-        tex = plane.texture
-        th, tw = tex.shape[:2]
         eu = R_cw @ plane.edge_u
         ev = R_cw @ plane.edge_v
         p0 = R_cw @ plane.corner + t_cw
@@ -290,16 +310,63 @@ def _rasterise(
             continue  # camera centre on the plane: seen edge-on
         with np.errstate(divide="ignore", invalid="ignore"):
             depth = num / (rays @ nrm)
-        G = K @ np.column_stack([eu / tw, ev / th, p0 + 0.5 * eu / tw + 0.5 * ev / th])
-        if abs(np.linalg.det(G)) < 1e-18:
+        front = (depth > near) & (depth < zbuf)
+        box = _bounding_box(front)
+        if box is None:
             continue
-        warped = cv2.warpPerspective(tex, G, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        a = plane.alpha if plane.alpha is not None else np.full((th, tw), 255, np.uint8)
-        cover = cv2.warpPerspective(a, G, (w, h), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT) > 127
-        sel = cover & (depth > near) & (depth < zbuf)
-        img[sel] = warped[sel]
-        zbuf[sel] = depth[sel]
+        levels = _pyramid(plane)
+        lev = _mip_levels(_plane_homography(K, eu, ev, p0, plane.texture.shape), uu[box], vv[box], len(levels))
+        if lev is None:
+            continue
+        front_b = front[box]
+        for L in np.flatnonzero(np.bincount(lev[front_b], minlength=len(levels))):
+            tex, a = levels[L]
+            mask = front_b & (lev == L) if len(levels) > 1 else front_b
+            rs, cs = _bounding_box(mask)
+            r0, c0 = box[0].start + rs.start, box[1].start + cs.start
+            sub = (slice(r0, r0 + rs.stop - rs.start), slice(c0, c0 + cs.stop - cs.start))
+            # warp into the sub-window only: G followed by the shift of its top-left corner
+            G = np.array([[1.0, 0.0, -c0], [0.0, 1.0, -r0], [0.0, 0.0, 1.0]]) @ _plane_homography(K, eu, ev, p0, tex.shape)
+            size = (sub[1].stop - c0, sub[0].stop - r0)
+            warped = cv2.warpPerspective(tex, G, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+            # level 0 is the binary alpha as given; coarser levels are coverage, interpolated
+            interp = cv2.INTER_NEAREST if L == 0 else cv2.INTER_LINEAR
+            cover = cv2.warpPerspective(a, G, size, flags=interp, borderMode=cv2.BORDER_CONSTANT) > 127
+            sel = cover & mask[rs, cs]
+            img[sub][sel] = warped[sel]
+            zbuf[sub][sel] = depth[sub][sel]
     return img, zbuf
+
+
+def _bounding_box(mask: np.ndarray) -> tuple[slice, slice] | None:
+    """The smallest (rows, cols) window holding every True pixel of ``mask``, None if none is."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
+
+
+def _plane_homography(K: np.ndarray, eu: np.ndarray, ev: np.ndarray, p0: np.ndarray, tex_shape: tuple[int, ...]) -> np.ndarray:
+    """G: texel (col, row) of a (th, tw) texture spread over the plane -> image pixel (camera frame
+    edges eu, ev and corner p0; texel centres at (i + 0.5) / tw along eu)."""
+    th, tw = tex_shape[:2]
+    return K @ np.column_stack([eu / tw, ev / th, p0 + 0.5 * eu / tw + 0.5 * ev / th])
+
+
+def _mip_levels(G: np.ndarray, uu: np.ndarray, vv: np.ndarray, n_levels: int) -> np.ndarray | None:
+    """Mip level of each pixel: round(log2 of its footprint in level-0 texels), the footprint being
+    sqrt |det J| of the image -> texture map Ginv, |det J| = |det Ginv| / |w|^3 with w the third
+    coordinate of Ginv [u v 1] (the Jacobian of a homography). Level 0 wherever a pixel covers less
+    than about 1.4 texels: near textures are drawn as sampled, far ones from their prefiltered
+    (box-filtered) levels, so that they do not alias. None if the plane is seen edge-on."""
+    det = np.linalg.det(G)
+    if abs(det) < 1e-18:
+        return None
+    Gi = np.linalg.inv(G)
+    wz = np.abs(Gi[2, 0] * uu + Gi[2, 1] * vv + Gi[2, 2])
+    # level L where 4^(L - 1/2) <= |det J| < 4^(L + 1/2), i.e. |w|^3 within the mirrored bounds
+    bounds = np.abs(1.0 / det) / 4.0 ** (np.arange(n_levels - 1) + 0.5)
+    return np.searchsorted(-bounds, -(wz * wz * wz), side="right")
 
 
 def render(
@@ -385,24 +452,6 @@ def panorama_project(image_size: tuple[int, int], T_world_camera: np.ndarray,
     with np.errstate(divide="ignore", invalid="ignore"):
         v = (h - 1) / 2.0 - f * pc[:, 2] / rng_h
     return np.column_stack([u, v]), rng_h
-
-
-_PYRAMIDS: "weakref.WeakKeyDictionary[TexturedPlane, list[tuple[np.ndarray, np.ndarray]]]" = weakref.WeakKeyDictionary()
-
-
-def _pyramid(plane: TexturedPlane) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(texture, alpha) mip levels of a plane, level 0 the texture itself, down to ~8 texels."""
-    hit = _PYRAMIDS.get(plane)
-    if hit is None:
-        tex = plane.texture
-        a = plane.alpha if plane.alpha is not None else np.full(tex.shape[:2], 255, np.uint8)
-        hit = [(tex, a)]
-        while min(hit[-1][0].shape[:2]) >= 16 and len(hit) < 8:
-            t, al = hit[-1]
-            down = cv2.pyrDown(t)
-            hit.append((down, cv2.resize(al, (down.shape[1], down.shape[0]), interpolation=cv2.INTER_NEAREST)))
-        _PYRAMIDS[plane] = hit
-    return hit
 
 
 def _column_window(plane: TexturedPlane, c_w: np.ndarray, R_cw: np.ndarray, w: int) -> np.ndarray:

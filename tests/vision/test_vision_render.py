@@ -122,3 +122,22 @@ def test_disc_markers_seen_from_above_give_one_detection_per_robot_and_the_simil
     s, phi, _, _ = similarity_parameters(H)
     assert np.isclose(s, 4.0 / 3.2, rtol=0.01)  # scale = height ratio
     assert np.isclose(abs(phi), 0.8, atol=0.01)  # relative yaw of the two cameras
+
+
+def _checker_wall(distance: float, texels: int = 1024, width: float = 4.0) -> TexturedPlane:
+    """A wall facing the camera at ``distance`` m, textured with a one-texel black/white checker."""
+    i, j = np.meshgrid(np.arange(texels), np.arange(texels))
+    tex = np.repeat((((i + j) % 2) * 255).astype(np.uint8)[:, :, None], 3, axis=2)
+    return TexturedPlane(np.array([-width / 2, -width / 2, distance]), np.array([width, 0, 0]), np.array([0, width, 0]), tex)
+
+
+def test_distant_textures_are_prefiltered_not_aliased():
+    """A one-texel checker is a flat mid-grey once a pixel covers several texels (seen through the
+    mip levels), and stays a full-contrast checker where a pixel covers less than one."""
+    K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+    T = np.eye(4)  # camera frame = world frame: the wall z = distance is straight ahead
+    far = render(K, (640, 480), T, [_checker_wall(20.0)])[200:280, 280:360].astype(float)  # 6.4 texels/px
+    assert abs(far.mean() - 127.5) < 6 and far.std() < 12  # an aliased sampling gives 0/255 moirés
+    near = render(K, (640, 480), T, [_checker_wall(1.0, texels=256)])[200:280, 280:360].astype(float)  # 0.13 texels/px
+    # the texture itself, bilinear: 127.5 (1 + t(x) t(y)) with t a triangle wave, std 127.5 / 3
+    assert abs(near.std() - 42.5) < 3 and near.min() <= 15 and near.max() >= 240
