@@ -63,10 +63,11 @@ px of e_13, where F(current, target) loses its baseline. Limitation: an initial 
 target's axis gives no depth information (e_12 = e_13 and e_21 = 0 along the whole axis); g is
 floored by ``sin_min`` and the depth is then not corrected.
 
-Estimation. Every F is the planar-motion F of ``_ground.planar_fundamental``: seeded RANSAC on
-3-point samples, the linear fit on the inliers, then a Sampson-distance refit on them
-(``_ground.refine_planar_fundamental``), which removes most of the linear fit's bias of the
-epipoles towards the image centre (with 0.5 px, for the pair (pose A, target): -11 px -> -1 px).
+Estimation. Every F is the planar-motion F of agents.vision.planar_motion
+(``planar_fundamental``): seeded RANSAC on 3-point samples, the linear fit on the inliers, then a
+Sampson-distance refit on them (``refine_planar_fundamental``), which removes most of the linear
+fit's bias of the epipoles towards the image centre (with 0.5 px, for the pair (pose A, target):
+-11 px -> -1 px).
 
 Noise (0.5 px, benchmarks/bench_servo_laws.py). Two effects bound the final error:
 
@@ -96,8 +97,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import (ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view,
-                                  planar_epipoles, planar_fundamental, sat)
+from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view, sat
+from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
@@ -209,7 +210,7 @@ class EpipolarServo(Behaviour):
     # -- measurements -------------------------------------------------------------------------
     def _epipoles(self, ref, cur, matcher) -> tuple[float, float, int]:
         """(e in ref image, e in cur image, inliers) from the planar F of ref -> cur (RANSAC, then
-        the Sampson refit of ``_ground.planar_fundamental``)."""
+        the Sampson refit of ``agents.vision.planar_motion.planar_fundamental``)."""
         xr, xc = correspond(ref, cur, self.params.ratio, matcher)
         K = cur.K
         F, inl = planar_fundamental(centred_pixels(xr, K), centred_pixels(xc, K), self.rng, self.params.ransac_px)

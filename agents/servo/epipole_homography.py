@@ -43,8 +43,8 @@ where the epipoles are noisiest (10-30 px within 1 m with 0.5 px pixel noise), s
 measured before (5 m x 1.4 deg = 12 cm). Choosing g_t from the heading measured from H removes
 that degree of freedom as in the H law alone.
 
-Estimation: F is ``_ground.planar_fundamental`` (RANSAC, linear fit, Sampson refit on the
-inliers), H ``_ground.planar_homography`` (RANSAC, least squares on the inliers).
+Estimation (agents.vision.planar_motion): F is ``planar_fundamental`` (RANSAC, linear fit,
+Sampson refit on the inliers), H ``planar_homography`` (RANSAC, least squares on the inliers).
 """
 
 from __future__ import annotations
@@ -56,8 +56,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import (ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view,
-                                  planar_epipoles, planar_fundamental, planar_homography, sat)
+from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view, sat
+from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from comms.messages import Message

@@ -9,6 +9,8 @@ Modules (one topic each):
 - ``essential``: E from pose/F, calibrated 8-point, decomposition and cheirality.
 - ``homography``: H from pose, DLT (8-unknown and SVD), robust H, planar-motion form of 000,
   decomposition with n^T m > 0 and depths (004), parallel-floor similarity (000).
+- ``planar_motion``: F and H of cameras in planar motion (ground robots, 000), seeded RANSAC,
+  Sampson refit of F, closed-form epipoles.
 - ``trifocal1d``: 1D TT (2x2x2) closed form (000), linear and calibrated estimation.
 - ``trifocal2d``: 2D TT (3x3x3) from cameras, linear estimation.
 - ``triangulation``: linear and rectified triangulation, distance and deviation (003).

@@ -128,6 +128,6 @@ def sampson_distance(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarra
     h1, h2 = to_homogeneous(x1), to_homogeneous(x2)
     Fx1 = h1 @ F.T
     Ftx2 = h2 @ F
-    r = np.sum(h2 * Fx1, axis=1)
+    r = np.einsum("ij,ij->i", h2, Fx1)
     den = Fx1[:, 0] ** 2 + Fx1[:, 1] ** 2 + Ftx2[:, 0] ** 2 + Ftx2[:, 1] ** 2
-    return np.abs(r) / np.sqrt(den)
+    return np.abs(r) / np.sqrt(np.maximum(den, 1e-300))
