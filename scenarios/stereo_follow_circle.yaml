@@ -8,12 +8,13 @@ seed: 5
 sim: {dt: 0.3, steps: 400, substeps: 1, executor: inprocess}
 world:
   bounds: [-6, 6, -6, 6]
+  # the lab has no red objects (003): the static textures' red chroma is clipped (max_cr)
   planes:
-    - {kind: floor, size: [14, 14], center: [0, 0], seed: 11, texels_per_metre: 60}
-    - {kind: wall, p0: [-6, 6], p1: [6, 6], height: 2.5, seed: 12, texels_per_metre: 60}
-    - {kind: wall, p0: [6, 6], p1: [6, -6], height: 2.5, seed: 13, texels_per_metre: 60}
-    - {kind: wall, p0: [6, -6], p1: [-6, -6], height: 2.5, seed: 14, texels_per_metre: 60}
-    - {kind: wall, p0: [-6, -6], p1: [-6, 6], height: 2.5, seed: 15, texels_per_metre: 60}
+    - {kind: floor, size: [14, 14], center: [0, 0], seed: 11, texels_per_metre: 60, max_cr: 145}
+    - {kind: wall, p0: [-6, 6], p1: [6, 6], height: 2.5, seed: 12, texels_per_metre: 60, max_cr: 145}
+    - {kind: wall, p0: [6, 6], p1: [6, -6], height: 2.5, seed: 13, texels_per_metre: 60, max_cr: 145}
+    - {kind: wall, p0: [6, -6], p1: [-6, -6], height: 2.5, seed: 14, texels_per_metre: 60, max_cr: 145}
+    - {kind: wall, p0: [-6, -6], p1: [-6, 6], height: 2.5, seed: 15, texels_per_metre: 60, max_cr: 145}
     # the leader's target: a red disc of radius 0.1 m on a white 0.3 m board, centre 0.4 m up,
     # 0.1 m behind the leader's centre, facing backwards (towards the follower)
     - {kind: carried_target, group: leader, radius: 0.1, height: 0.4, offset: -0.1, colour: [0, 0, 230]}
@@ -34,7 +35,6 @@ agents:
       # (fx = 160 / tan(33 deg) = 246 px), baseline 0.12 m, 0.4 m above the floor, 0.15 m ahead
       # of the axle; rendered images with 2 grey levels of noise and 0.5 px blur
       stereo:
-        kind: stereo_lab
         fx: 246.0
         fy: 246.0
         u0: 159.5
@@ -46,7 +46,6 @@ agents:
         render: true
         image_noise: 2.0
         blur: 0.5
-        max_cr: 145
     behaviour: stereo_follower
     params: {controller: lyapunov, d_d: 0.5, k_ev: 0.36, lambda_ev: 5.0, k_ew: 0.17453293, lambda_ew: 5.72957795}
     init: {poses: [[0.0, 0.0, 0.0]]}

@@ -254,7 +254,7 @@ class StereoFollower(Behaviour):
         if sensor is None:
             raise ValueError(f"{spec.id}: stereo_follower needs a stereo sensor named {self.params.sensor!r} "
                              f"(params.sensor); it has {sorted(spec.sensors)}")
-        if not sensor.get("render", sensor.get("kind") == "stereo_lab"):
+        if not sensor.get("render", False):
             raise ValueError(f"{spec.id}: sensors.{self.params.sensor}.render must be true (the follower works from images)")
         body = spec.body
         self.kind = body.get("kind")

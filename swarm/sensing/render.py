@@ -35,6 +35,7 @@ import numpy as np
 __all__ = [
     "TexturedPlane",
     "make_texture",
+    "clamp_chroma",
     "textured_plane",
     "floor_plane",
     "wall_plane",
@@ -116,6 +117,21 @@ def make_texture(size: tuple[int, int] = (512, 512), seed: int = 0, density: flo
         else:
             cv2.circle(tex, (cx, cy), max(2, r // 2), col, -1)
     return tex
+
+
+def clamp_chroma(texture: np.ndarray, max_cr: int) -> np.ndarray:
+    """BGR uint8 texture with its YCbCr Cr channel (003 eq. 10, OpenCV offset 128) clipped to
+    ``max_cr``; the luminance and Cb are kept, so the texture stays as rich in corners."""
+    ycc = cv2.cvtColor(texture, cv2.COLOR_BGR2YCrCb)
+    ycc[:, :, 1] = np.minimum(ycc[:, :, 1], max_cr)
+    out = cv2.cvtColor(ycc, cv2.COLOR_YCrCb2BGR)
+    # the round trip can leave a few levels above the clamp where the RGB gamut clips
+    ycc2 = cv2.cvtColor(out, cv2.COLOR_BGR2YCrCb)
+    over = ycc2[:, :, 1] > max_cr
+    if np.any(over):
+        grey = cv2.cvtColor(cv2.cvtColor(out, cv2.COLOR_BGR2GRAY), cv2.COLOR_GRAY2BGR)
+        out[over] = grey[over]
+    return out
 
 
 def textured_plane(

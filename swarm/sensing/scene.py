@@ -10,6 +10,12 @@ leader). Static planes are built once per world and cached; moving ones every fr
     {kind: plane, center: [0, 0, 0], axis_u: [1, 0, 0], axis_v: [0, 1, 0], size: [1, 1], seed: 4}
     {kind: robot_discs, group: robot, radius: 0.15, colour: [0, 0, 230]}     # one per robot
     {kind: carried_target, group: leader, radius: 0.1, height: 0.4, offset: -0.1, colour: [0, 0, 230]}
+
+``max_cr`` on a floor, wall, box or plane clips its texture's red chroma (YCbCr Cr, OpenCV offset
+128) to that value, keeping luminance and Cb (swarm.sensing.render.clamp_chroma): a scene without
+red look-alikes of a red target, like the lab of the stereo leader/follower (003, section IV). The
+procedural textures draw random colours, so unclamped floors and walls are full of red discs on
+contrasting backgrounds (a sweep of 200 random views of a 16 m lab found a "target" in 123).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import msgspec
 import numpy as np
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
+MaxCr = Annotated[int, msgspec.Meta(ge=128, le=255)] | None
 
 
 class Floor(msgspec.Struct, tag="floor", tag_field="kind", forbid_unknown_fields=True):
@@ -27,6 +34,7 @@ class Floor(msgspec.Struct, tag="floor", tag_field="kind", forbid_unknown_fields
     center: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
     texels_per_metre: Positive = 60.0
+    max_cr: MaxCr = None
 
 
 class Wall(msgspec.Struct, tag="wall", tag_field="kind", forbid_unknown_fields=True):
@@ -36,12 +44,14 @@ class Wall(msgspec.Struct, tag="wall", tag_field="kind", forbid_unknown_fields=T
     z0: float = 0.0
     seed: int = 0
     texels_per_metre: Positive = 100.0
+    max_cr: MaxCr = None
 
 
 class Box(msgspec.Struct, tag="box", tag_field="kind", forbid_unknown_fields=True):
     center: tuple[float, float, float]
     size: tuple[float, float, float] = (1.0, 1.0, 1.0)
     seed: int = 0
+    max_cr: MaxCr = None
 
 
 class Plane(msgspec.Struct, tag="plane", tag_field="kind", forbid_unknown_fields=True):
@@ -51,6 +61,7 @@ class Plane(msgspec.Struct, tag="plane", tag_field="kind", forbid_unknown_fields
     size: tuple[float, float] = (1.0, 1.0)
     seed: int = 0
     texels_per_metre: Positive = 100.0
+    max_cr: MaxCr = None
 
 
 class RobotDiscs(msgspec.Struct, tag="robot_discs", tag_field="kind", forbid_unknown_fields=True):
@@ -85,13 +96,18 @@ def _static(specs: list[PlaneSpec]) -> list:
     out: list = []
     for s in specs:
         if isinstance(s, Floor):
-            out.append(R.floor_plane(s.size, s.center, s.seed, s.texels_per_metre))
+            planes = [R.floor_plane(s.size, s.center, s.seed, s.texels_per_metre)]
         elif isinstance(s, Wall):
-            out.append(R.wall_plane(s.p0, s.p1, s.height, s.z0, s.seed, s.texels_per_metre))
+            planes = [R.wall_plane(s.p0, s.p1, s.height, s.z0, s.seed, s.texels_per_metre)]
         elif isinstance(s, Box):
-            out.extend(R.box_solid(s.center, s.size, s.seed))
+            planes = list(R.box_solid(s.center, s.size, s.seed))
         elif isinstance(s, Plane):
-            out.append(R.textured_plane(s.center, s.axis_u, s.axis_v, s.size, seed=s.seed, texels_per_metre=s.texels_per_metre))
+            planes = [R.textured_plane(s.center, s.axis_u, s.axis_v, s.size, seed=s.seed, texels_per_metre=s.texels_per_metre)]
+        else:
+            continue
+        if s.max_cr is not None:
+            planes = [R.TexturedPlane(p.corner, p.edge_u, p.edge_v, R.clamp_chroma(p.texture, s.max_cr), p.alpha) for p in planes]
+        out.extend(planes)
     return out
 
 

@@ -8,8 +8,7 @@ import pytest
 
 from agents.multi.stereo_follower import StereoFollowerParams, perceive
 from stereo_world import stereo_at, true_d_phi
-from swarm.sensing.render import make_texture
-from swarm.sensing.stereo_follow_lab import clamp_chroma
+from swarm.sensing.render import clamp_chroma, make_texture
 
 P = StereoFollowerParams()
 
@@ -70,25 +69,29 @@ def test_lab_textures_keep_their_corners_but_lose_the_red():
     assert np.mean(np.abs(y0 - y1)) < 10  # luminance (and so the corners) mostly kept
 
 
-def test_the_lab_rig_is_the_stereo_rig_with_red_free_walls():
-    """Kind stereo_lab renders exactly what kind stereo renders, except the static planes' red."""
+def test_planes_with_max_cr_leave_the_target_the_only_red_in_view():
+    """The scenario's lab (``max_cr`` on floor and walls): only the carried disc passes the Cr
+    threshold, the disc renders as it does alone, and the same view without ``max_cr`` is not
+    red-free (the look-alikes the clamp removes)."""
     from dataclasses import replace
 
     from stereo_world import posed
     from swarm.sensing.sensors import make_sensor
 
     sc, world = posed((1.2, 0.1, 0.2))
-    lab = dict(sc.agents[1].sensors["stereo"])
-    plain = {k: v for k, v in lab.items() if k != "max_cr"} | {"kind": "stereo"}
+    assert all(p.get("max_cr") == 145 for p in world.planes if p["kind"] in ("floor", "wall"))
+    rig = make_sensor("stereo", dict(sc.agents[1].sensors["stereo"]))
     T = world.groups[1].body.pose(world.states[1])
-    only_target = replace(world, planes=tuple(p for p in world.planes if p["kind"] == "carried_target"))
-    a = make_sensor("stereo", lab).observe(T, only_target, np.array([1]), np.random.default_rng(4))[0][0]
-    b = make_sensor("stereo", plain).observe(T, only_target, np.array([1]), np.random.default_rng(4))[0][0]
-    assert a.baseline == b.baseline and np.array_equal(a.left.K, b.left.K)
-    assert np.array_equal(a.left.image, b.left.image) and np.array_equal(a.right.image, b.right.image)
-    full = make_sensor("stereo", lab).observe(T, world, np.array([1]), np.random.default_rng(4))[0][0]
-    cr = cv2.cvtColor(full.left.image, cv2.COLOR_BGR2YCrCb)[:, :, 1]
-    disc = (cv2.cvtColor(a.left.image, cv2.COLOR_BGR2YCrCb)[:, :, 1] > 140).astype(np.uint8)
+
+    def left_cr(w):
+        image = rig.observe(T, w, np.array([1]), np.random.default_rng(4))[0][0].left.image
+        return cv2.cvtColor(image, cv2.COLOR_BGR2YCrCb)[:, :, 1]
+
+    alone = left_cr(replace(world, planes=tuple(p for p in world.planes if p["kind"] == "carried_target")))
+    cr = left_cr(world)
+    disc = (alone > 140).astype(np.uint8)
     near_disc = cv2.dilate(disc, np.ones((5, 5), np.uint8)) > 0
     assert disc.sum() > 500 and np.all(cr[~near_disc] < 160)  # nothing but the disc passes the Cr threshold
     assert np.mean(cr[disc > 0] > 160) > 0.9
+    unclamped = left_cr(replace(world, planes=tuple({k: v for k, v in p.items() if k != "max_cr"} for p in world.planes)))
+    assert np.sum(unclamped[~near_disc] >= 160) > 50
