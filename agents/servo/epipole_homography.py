@@ -57,9 +57,9 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view, sat
-from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
+from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]

@@ -44,8 +44,8 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, goal_view
-from agents.vision.planar_motion import planar_homography
 from agents.vision.homography import planar_motion_from_homography
+from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]

@@ -33,6 +33,7 @@ def step_frame(obs: Observation, inbox: list[Message]) -> tuple:
 
 
 def ok_reply(d: Decision) -> tuple:
+    """The reply that carries an agent's decision."""
     a = d.action
     if type(a) is np.ndarray and a.ndim == 1 and a.dtype == np.float64:
         a = a.tolist()  # as msgpack floats (exact): no array extension, whose hook runs in Python
@@ -40,6 +41,7 @@ def ok_reply(d: Decision) -> tuple:
 
 
 def error_reply(tb: str) -> tuple:
+    """The reply of an agent whose step raised: its traceback."""
     return ("error", tb)
 
 
@@ -72,6 +74,7 @@ def step_decoder() -> TypedDecoder:
 
 
 def reply_decoder() -> TypedDecoder:
+    """Decoder of one reply (build it once the behaviours' modules are imported)."""
     return TypedDecoder(_reply)
 
 
@@ -81,4 +84,5 @@ def batch_step_decoder() -> TypedDecoder:
 
 
 def batch_reply_decoder() -> TypedDecoder:
+    """Decoder of a list of replies or None (a Ray actor's answer)."""
     return TypedDecoder(lambda R: list[_reply(R) | None])

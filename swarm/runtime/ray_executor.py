@@ -55,7 +55,8 @@ class AgentGroupWorker:
         return encode(["ready", {str(k): v for k, v in self.errors.items()}])
 
     def step(self, frame: bytes) -> bytes:
-        """frame: [step frame or None per agent] -> [ok reply | error reply | None] (swarm.runtime.frames)."""
+        """frame: [step frame or None per agent] -> [ok reply | error reply | None]
+        (swarm.runtime.frames)."""
         out = []
         for b, item in zip(self.behaviours, self._steps.decode(frame)):
             if item is None or b is None:
