@@ -50,8 +50,9 @@ class AgentSpec(Record):
 
     ``body`` and ``sensors`` are the resolved scenario blocks (plain dicts: kind and parameters);
     ``params`` is the behaviour's validated ``Params`` struct as a dict; ``goal_views`` the
-    readings its sensors give at each goal pose (the goal images), taken at reset; ``dt`` the
-    control period (s).
+    readings its sensors give at each goal pose (the goal images), taken at reset;
+    ``reference_view`` the readings at the scenario's ``goal.reference`` pose (None without one,
+    e.g. the UAV's reference image at F*); ``dt`` the control period (s).
     """
 
     id: str
@@ -63,6 +64,7 @@ class AgentSpec(Record):
     sensors: dict[str, Any]
     params: dict[str, Any]
     goal_views: list[dict[str, Any]] = []
+    reference_view: dict[str, Any] | None = None
     oracle: bool = False
 
 

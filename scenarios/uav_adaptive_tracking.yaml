@@ -30,11 +30,11 @@ agents:
              gamma1_boost: 8.0, gamma2_boost: 0.1, boost_below: 0.05, omega_v_feedforward: true}
     init: {poses: [[5.0, 4.0, 12.0, 0.0]]}   # hovering at (5, 4, 12), sec. V
     goal:
-      # view 0: the reference image at F* (3 m above the target, b = 3, rho = 1/3);
-      # views 1..12: the desired image sequence, one turn of the circle of radius 1 centred at
-      # (0, 0, 5), sampled every period/12 s from t = 0
+      # the reference image at F* (3 m above the target, b = 3, rho = 1/3)
+      reference: [0.0, 0.0, 3.0, 0.0]
+      # the desired image sequence: one turn of the circle of radius 1 centred at (0, 0, 5),
+      # sampled every period/12 s from t = 0
       path:
-      - [0.0, 0.0, 3.0, 0.0]    # reference pose F* (goal view 0)
       - [1.000000, 0.000000, 5.0, 0.0]
       - [0.866025, 0.500000, 5.0, 0.0]
       - [0.500000, 0.866025, 5.0, 0.0]

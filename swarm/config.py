@@ -17,7 +17,8 @@ A scenario file (YAML, read with ``yaml.safe_load``; no code is ever evaluated):
         params: {K: 0.5}
         init: {random: {low: [-3, -3, -3.14], high: [3, 3, 3.14]}}   # or poses: [[x, y, th], ...]
         goal: {pose: [0, 0, 0]}      # or poses: per agent, or path: [...] (goal images of each);
-                                     # goal images show groups with `poses` at their goals
+                                     # goal images show groups with `poses` at their goals;
+                                     # reference: [...] adds one reference image apart from them
     metrics: [heading_spread, connectivity]
     record: {every: 1, flush_every: 50}
     view: {}
@@ -95,6 +96,7 @@ class Goal(Strict):
     pose: list[float] | None = None
     poses: list[list[float]] | None = None
     path: list[list[float]] | None = None
+    reference: list[float] | None = None  # a reference view apart from the goal views (AgentSpec.reference_view)
 
 
 class AgentGroup(Strict):
@@ -349,11 +351,11 @@ def validate(raw: dict) -> Scenario:
         else:
             raise ConfigError(f"{_fmt_path(at + ['init'])}: expected `poses` or `random`")
         if g.goal is not None:
-            for key in ("pose", "poses", "path"):
+            for key in ("pose", "poses", "path", "reference"):
                 val = getattr(g.goal, key)
                 if val is None:
                     continue
-                rows = [val] if key == "pose" else val
+                rows = [val] if key in ("pose", "reference") else val
                 if key == "poses" and len(rows) != g.count:
                     raise ConfigError(f"{_fmt_path(at + ['goal', 'poses'])}: expected {g.count} poses (count), got {len(rows)}")
                 for j, p in enumerate(rows):

@@ -5,9 +5,10 @@ E_z down (see agents/servo/uav_homography_errors.py for the frames and the one c
 function ``framework_to_paper``); errors are "current - desired", gains positive.
 
 Observation: ``imu`` (R, Omega, V: the paper's INS data) and a ``pinhole`` camera mounted
-``look: down`` (its frame is the paper's body frame) seeing the five target points. Goal views
-(``goal.path``): view 0 is the reference image at F*, views 1.. the desired image sequence over
-one ``period`` (s). The behaviour never sees position or depth.
+``look: down`` (its frame is the paper's body frame) seeing the five target points. The reference
+image at F* is the scenario's ``goal.reference`` (AgentSpec.reference_view); the goal views
+(``goal.path``) are the desired image sequence over one ``period`` (s). The behaviour never sees
+position or depth.
 
 Params: the gains k1..k5, gamma1, gamma2 and rho_hat0 (b_hat0 = 1 / rho_hat0 unless given) of
 sec. V; ``period`` and ``harmonics`` of the desired sequence's Fourier model; ``variant``
@@ -226,16 +227,18 @@ class UavAdaptiveTracking(Behaviour):
         self.gains_boosted = Gains(p.k1, p.k2, p.k3, self.m, self.g, max(p.gamma1, p.gamma1_boost),
                                    max(p.gamma2, p.gamma2_boost), p.x_term)
         views = spec.goal_views
-        if len(views) < 2 * p.harmonics + 2:
-            raise ValueError(f"{spec.id}: goal.path must hold the reference pose and >= {2 * p.harmonics + 1} "
-                             f"desired poses (one period), got {len(views)} views")
-        ref = views[0][p.camera]
+        if spec.reference_view is None:
+            raise ValueError(f"{spec.id}: uav_adaptive needs the reference image at F*: goal.reference: [x, y, z, yaw]")
+        if len(views) < 2 * p.harmonics + 1:
+            raise ValueError(f"{spec.id}: goal.path must hold >= {2 * p.harmonics + 1} desired poses (one period), "
+                             f"got {len(views)}")
+        ref = spec.reference_view[p.camera]
         self.desc_ref = np.asarray(ref.desc)
         self.p_ref = calibrated(ref.uv, ref.K)
         if len(self.p_ref) < 4:
             raise ValueError(f"{spec.id}: the reference image shows {len(self.p_ref)} points; need >= 4")
         samples = []
-        for j, v in enumerate(views[1:]):
+        for j, v in enumerate(views):
             eps_d, _ = self._epsilon(v[p.camera], np.eye(3))
             if eps_d is None:
                 raise ValueError(f"{spec.id}: desired image {j} shows fewer than 4 reference points")

@@ -1,8 +1,8 @@
 """Metrics of the UAV homography tracking (seed 001, sec. V), from ground truth.
 
-The desired trajectory is the scenario's ``goal.path`` of the ``uav_adaptive`` group: pose 0 is the
-reference F*, poses 1.. one period (``params.period``) of the desired path, interpolated by the
-same truncated Fourier series the behaviour fits to its desired images (exact for a circle).
+The desired trajectory is the scenario's ``goal.path`` of the ``uav_adaptive`` group: one period
+(``params.period``) of the desired path, interpolated by the same truncated Fourier series the
+behaviour fits to its desired images (exact for a circle); ``goal.reference`` is F*.
 True depth parameters: b = d* (height of F* above the target plane), rho = 1 / b.
 """
 
@@ -25,8 +25,8 @@ class UavReference:
         path = np.asarray(group.goal.path, float)
         params = group.params
         self.period = float(params.get("period", 20.0))
-        self.model = DesiredErrorModel(path[1:, :3], self.period, int(params.get("harmonics", 2)))
-        self.reference = path[0, :3]
+        self.model = DesiredErrorModel(path[:, :3], self.period, int(params.get("harmonics", 2)))
+        self.reference = np.asarray(group.goal.reference, float)[:3]
         self.b = float(self.reference[2] - np.mean(np.asarray(landmark_points)[:, 2]))
         self.rho = 1.0 / self.b
 

@@ -180,15 +180,19 @@ class Simulation:
         for gi, (g, grp) in enumerate(zip(sc.agents, self.world.groups)):
             for j in range(g.count):
                 views: list[dict[str, Any]] = []
+                reference = None
                 if g.goal is not None:
                     poses = g.goal.path or ([g.goal.poses[j]] if g.goal.poses else [g.goal.pose] if g.goal.pose else [])
-                    if poses:
-                        T = np.stack([goal_matrix(grp.body, p) for p in poses])
+                    ref = [g.goal.reference] if g.goal.reference is not None else []
+                    if poses or ref:  # one batch, the reference first: one order of the noise draws
+                        T = np.stack([goal_matrix(grp.body, p) for p in ref + poses])
                         views = self.sensing.views_at(goal_world, gi, T, goal_rng)
+                        if ref:
+                            reference, views = views[0], views[1:]
                 specs.append(AgentSpec(
                     id=f"{g.group}_{j}", index=grp.offset + j, group=g.group, behaviour=g.behaviour,
                     dt=sc.sim.dt, body=dict(g.body), sensors={k: dict(v) for k, v in g.sensors.items()},
-                    params=dict(g.params), goal_views=views, oracle=g.oracle,
+                    params=dict(g.params), goal_views=views, reference_view=reference, oracle=g.oracle,
                 ))
         return specs
 

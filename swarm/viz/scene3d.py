@@ -622,6 +622,10 @@ class SceneView:
             if g.goal.path and len(p) > 1:
                 s.add_line_segments(f"/goals/{g.group}/path", np.stack([p[:-1], p[1:]], 1).astype(np.float32),
                                     group_colour(gi), thickness=1.5, thickness_units="screen")
+            if g.goal.reference is not None:  # the pose of the reference image (the UAV's F*)
+                Tr = goal_matrix(grp.body, g.goal.reference)[None]
+                s.add_batched_axes(f"/goals/{g.group}/reference", wxyz(Tr[:, :3, :3]), Tr[:, :3, 3],
+                                   axes_length=1.2 * self.opts.robot_size, axes_radius=0.03 * self.opts.robot_size)
 
     # -- per frame -------------------------------------------------------------------------
     def set_layer(self, name: str, on: bool) -> None:

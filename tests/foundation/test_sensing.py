@@ -5,6 +5,7 @@ from __future__ import annotations
 import cv2
 import msgspec
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -69,6 +70,26 @@ def test_goal_view_equals_live_view_at_the_goal_pose_noise_free():
     obs, _ = sim.sensing.observe(sim.world, sim.sensing_rng)
     goal = sim.specs[0].goal_views[0]["camera"]
     assert np.array_equal(goal.uv, obs[0]["camera"].uv) and np.array_equal(goal.desc, obs[0]["camera"].desc)
+
+
+def test_goal_reference_is_its_own_view_apart_from_the_goal_views():
+    """goal.reference gives AgentSpec.reference_view, the view at that pose; the goal views stay
+    those of goal.pose (noise-free, so each equals the live view of a robot standing there)."""
+    raw = camera_raw()
+    raw["agents"][0]["goal"] = {"pose": [0, 0, 0], "reference": [0, 0, 3.14159265]}  # facing the point behind
+    spec = _sim(raw).specs[0]
+    assert len(spec.goal_views) == 1 and spec.reference_view is not None
+    here = _sim(camera_raw()).specs[0].goal_views[0]["camera"]
+    assert np.array_equal(spec.goal_views[0]["camera"].uv, here.uv)
+    turned = camera_raw()
+    turned["agents"][0]["init"] = {"poses": [[0, 0, 3.14159265]]}
+    sim = _sim(turned)
+    live = sim.sensing.observe(sim.world, sim.sensing_rng)[0][0]["camera"]
+    assert len(live.uv) == 1 and np.array_equal(spec.reference_view["camera"].uv, live.uv)
+    assert _sim(camera_raw()).specs[0].reference_view is None
+    raw["agents"][0]["goal"]["reference"] = [0, 0]
+    with pytest.raises(config.ConfigError, match=r"agents\[0\]\.goal\.reference: expected 3 numbers per unicycle pose"):
+        config.validate(raw)
 
 
 def test_pixel_noise_has_the_configured_std():

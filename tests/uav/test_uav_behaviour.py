@@ -68,6 +68,12 @@ def test_violated_stability_condition_is_a_clear_error():
         Simulation(sc).reset()
 
 
+def test_a_missing_reference_image_is_a_clear_error():
+    sc = load(SCENARIO, ["sim.steps=2", "agents[0].goal.reference=null"])
+    with pytest.raises(Exception, match=r"needs the reference image at F\*: goal.reference"):
+        Simulation(sc).reset()
+
+
 def test_behaviour_sees_only_its_image_and_ins():
     sc = load(SCENARIO, ["sim.steps=2"])
     g = sc.agents[0]
