@@ -14,7 +14,7 @@ imu            R (9, row-major), omega (3), V (3)                        -, rad/
 pinhole        max_features x (mask, u, v)                               px
 stereo         left and right, each max_features x (mask, u, v)          px
 bearing        max_features x (mask, bearing)                            rad
-goal_<sensor>  the same block for the first goal view (goal image)       px / rad
+goal_<sensor>  the same block for the goal image (goal_image)            px / rad
 perception     what the behaviour perceives in its images, if it says    as named
 inbox_<Msg>    max_neighbours x (mask, numeric scalar fields of Msg)     as the Msg
 =============  ========================================================  ============
@@ -197,6 +197,14 @@ def _bearings(reading, F: int) -> np.ndarray:
     return out.ravel()
 
 
+def goal_image(spec: Any) -> dict[str, Any] | None:
+    """The view an agent's observation shows as its goal image: the reference view when the
+    scenario gives one (``goal.reference``: the UAV's F*), else the first goal view."""
+    if spec.reference_view is not None:
+        return spec.reference_view
+    return spec.goal_views[0] if spec.goal_views else None
+
+
 def layouts_for(sc) -> dict[str, "ObservationLayout"]:
     """One layout per agent group of a validated scenario, from a probe of its first tick."""
     from swarm.registry import behaviour
@@ -213,9 +221,8 @@ def layouts_for(sc) -> dict[str, "ObservationLayout"]:
     for g, grp in zip(sc.agents, sim.world.groups):
         i = grp.offset
         sizes = {n: float(max(c.get("width", 0), c.get("height", 0)) or BIG) for n, c in g.sensors.items()}
-        views = sim.specs[i].goal_views
         cls = behaviour(g.behaviour)
-        out[g.group] = ObservationLayout(obs[i].readings, views[0] if views else None, cls,
+        out[g.group] = ObservationLayout(obs[i].readings, goal_image(sim.specs[i]), cls,
                                          sc.env.max_features, sc.env.max_neighbours, sizes, msgspec.convert(g.params, cls.Params))
     return out
 

@@ -35,6 +35,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from swarm import config
+from swarm.env.observation import goal_image
 from swarm.registry import behaviour
 
 
@@ -148,8 +149,7 @@ class SwarmParallelEnv(ParallelEnv):
         out = {}
         for a in self.agents:
             i = self._index[a]
-            views = self.sim.specs[i].goal_views
-            out[a] = self._layouts[a].encode(p.obs[i], p.inbox[i], views[0] if views else None)
+            out[a] = self._layouts[a].encode(p.obs[i], p.inbox[i], goal_image(self.sim.specs[i]))
         return out
 
     def step(self, actions: dict[str, np.ndarray]):
