@@ -337,13 +337,13 @@ def _rasterise(
         front_b = front[box]
         for L in np.flatnonzero(np.bincount(lev[front_b], minlength=len(levels))):
             tex, a = levels[L]
-            mask = front_b & (lev == L) if len(levels) > 1 else front_b
-            rs, cs = _bounding_box(mask)
+            mask = front_b & (lev == L)
+            rs, cs = _bounding_box(mask)  # within the plane's window; in the image:
             r0, c0 = box[0].start + rs.start, box[1].start + cs.start
-            sub = (slice(r0, r0 + rs.stop - rs.start), slice(c0, c0 + cs.stop - cs.start))
+            sub = (slice(r0, box[0].start + rs.stop), slice(c0, box[1].start + cs.stop))
             # warp into the sub-window only: G followed by the shift of its top-left corner
             G = np.array([[1.0, 0.0, -c0], [0.0, 1.0, -r0], [0.0, 0.0, 1.0]]) @ _plane_homography(K, eu, ev, p0, tex.shape)
-            size = (sub[1].stop - c0, sub[0].stop - r0)
+            size = (cs.stop - cs.start, rs.stop - rs.start)
             warped = cv2.warpPerspective(tex, G, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             # level 0 is the binary alpha as given; coarser levels are coverage, interpolated
             interp = cv2.INTER_NEAREST if L == 0 else cv2.INTER_LINEAR
@@ -385,6 +385,15 @@ def _mip_levels(G: np.ndarray, uu: np.ndarray, vv: np.ndarray, n_levels: int) ->
     return np.searchsorted(-bounds, -(wz * wz * wz), side="right")
 
 
+def _pixel_noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:
+    """Gaussian pixel noise of ``sigma`` grey levels drawn from ``seed`` (none when 0), rounded
+    and clipped to uint8."""
+    if sigma <= 0:
+        return img
+    rng = np.random.default_rng(seed)
+    return np.clip(img.astype(np.float64) + rng.normal(0.0, sigma, img.shape), 0, 255).round().astype(np.uint8)
+
+
 def render(
     K: np.ndarray,
     image_size: tuple[int, int],
@@ -406,10 +415,7 @@ def render(
     img, _ = _rasterise(K, image_size, T_world_camera, scene, background, near)
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
-    if noise_sigma > 0:
-        rng = np.random.default_rng(seed)
-        img = np.clip(img.astype(np.float64) + rng.normal(0.0, noise_sigma, img.shape), 0, 255).round().astype(np.uint8)
-    return img
+    return _pixel_noise(img, noise_sigma, seed)
 
 
 def render_depth(
@@ -572,10 +578,7 @@ def render_panorama(
         pad = int(np.ceil(4 * blur_sigma))
         wrapped = cv2.copyMakeBorder(img, 0, 0, pad, pad, cv2.BORDER_WRAP)
         img = np.ascontiguousarray(cv2.GaussianBlur(wrapped, (0, 0), blur_sigma)[:, pad:-pad])
-    if noise_sigma > 0:
-        rng = np.random.default_rng(seed)
-        img = np.clip(img.astype(np.float64) + rng.normal(0.0, noise_sigma, img.shape), 0, 255).round().astype(np.uint8)
-    return img
+    return _pixel_noise(img, noise_sigma, seed)
 
 
 def render_panorama_depth(image_size: tuple[int, int], T_world_camera: np.ndarray, scene: Iterable[TexturedPlane],
