@@ -17,6 +17,14 @@ Required
                   one-hop neighbours, ordered by sender and sequence number) into a
                   :class:`Decision`.
 
+Declared (next to ``Params``; checked by ``swarm validate`` for every group, so ``reset`` never
+fails on something the scenario file shows)
+    ``needs``     classmethod ``needs(params) -> agents.spec.Needs``: the sensors (by name and
+                  record type), body kinds and goal views the behaviour reads (default: none).
+    ``messages``  class attribute: the Message types the behaviour reads from its inbox; in a
+                  composed behaviour (agents.compose) each message goes to the layers that
+                  declare its type.
+
 Optional
     ``describe``  one-line description for ``swarm list`` (defaults to the first docstring line).
     ``perception_names`` and ``perceive``: for a behaviour whose sensors give images, the
@@ -27,7 +35,9 @@ Optional
 Rules: no globals, no wall clock, no I/O; all randomness from the ``rng`` given to ``reset``. A
 behaviour learns its neighbours from what it receives. ``Decision.info`` carries the law's own
 quantities (epipoles, homography entries, ...) for logs and plots: numbers or small arrays.
-``agents.check.check_behaviour`` tests a behaviour against these rules.
+``Decision.products`` hands values to the later layers of a composed behaviour on the same robot
+in the same step (``obs.upstream[layer name]``); they are neither logged nor sent.
+``swarm.check.check_behaviour`` tests a behaviour against these rules.
 """
 
 from __future__ import annotations
@@ -38,6 +48,7 @@ import msgspec
 import numpy as np
 
 from agents.observations import CameraReading, Observation
+from agents.spec import BodySpec, LayerRef, Needs, SensorSpec
 from comms.messages import Message, Record
 
 
@@ -46,13 +57,14 @@ class NoParams(msgspec.Struct, forbid_unknown_fields=True):
 
 
 class AgentSpec(Record):
-    """What a behaviour is told about itself at reset.
+    """What a behaviour is told about itself at reset (typed records of agents.spec).
 
-    ``body`` and ``sensors`` are the resolved scenario blocks (plain dicts: kind and parameters);
-    ``params`` is the behaviour's validated ``Params`` struct as a dict; ``goal_views`` the
-    readings its sensors give at each goal pose (the goal images), taken at reset;
-    ``reference_view`` the readings at the scenario's ``goal.reference`` pose (None without one,
-    e.g. the UAV's reference image at F*); ``dt`` the control period (s).
+    ``body`` the :class:`~agents.spec.BodySpec`; ``sensors`` sensor name -> its record
+    (:class:`~agents.spec.CameraSpec`, ...); ``params`` the behaviour's validated ``Params`` as a
+    dict (``reset`` turns it into ``self.params``); ``goal_views`` the readings its sensors give
+    at each goal pose (the goal images), taken at reset; ``reference_view`` the readings at the
+    scenario's ``goal.reference`` pose (None without one, e.g. the UAV's reference image at F*);
+    ``dt`` the control period (s); ``layers`` the layers of a composed behaviour (agents.compose).
     """
 
     id: str
@@ -60,12 +72,13 @@ class AgentSpec(Record):
     group: str
     behaviour: str
     dt: float
-    body: dict[str, Any]
-    sensors: dict[str, Any]
+    body: BodySpec
+    sensors: dict[str, SensorSpec]
     params: dict[str, Any]
     goal_views: list[dict[str, Any]] = []
     reference_view: dict[str, Any] | None = None
     oracle: bool = False
+    layers: list[LayerRef] = []
 
 
 class Decision(Record):
@@ -75,6 +88,7 @@ class Decision(Record):
     outbox: list[Message] = []
     info: dict[str, Any] = {}
     events: list[str] = []
+    products: dict[str, Any] = {}
 
 
 class Behaviour:
@@ -82,6 +96,12 @@ class Behaviour:
 
     name: ClassVar[str] = ""
     Params: ClassVar[type[msgspec.Struct]] = NoParams
+    messages: ClassVar[tuple[type[Message], ...]] = ()
+
+    @classmethod
+    def needs(cls, params: Any) -> Needs:
+        """What this behaviour requires of its agent, given its validated ``params``."""
+        return Needs()
 
     spec: AgentSpec
     params: Any
@@ -110,4 +130,4 @@ class Behaviour:
         return doc[0] if doc else cls.name
 
 
-__all__ = ["AgentSpec", "Behaviour", "CameraReading", "Decision", "NoParams", "Observation"]
+__all__ = ["AgentSpec", "Behaviour", "CameraReading", "Decision", "Needs", "NoParams", "Observation"]

@@ -78,13 +78,28 @@ class ImuReading(Record):
     velocity: np.ndarray
 
 
+class RelativeRobotsReading(Record):
+    """Relative robots (``relative_robots`` sensor): ``ids`` (agent ids of the robots seen), ``xy``
+    (n, 2) their positions in the body frame (m; x forward, y left), ``noise`` the sensor's
+    standard deviation (m)."""
+
+    ids: list[str]
+    xy: np.ndarray
+    noise: float
+
+
 class Observation(Record):
-    """Everything an agent perceives at step k: readings by sensor name, plus the oracle if on."""
+    """Everything an agent perceives at step k: readings by sensor name, plus the oracle if on.
+
+    ``upstream``: in a composed behaviour (agents.compose), the ``Decision.products`` of the
+    layers stepped before this one in the same step, by layer name; empty otherwise.
+    """
 
     k: int
     t: float
     readings: dict[str, Any]
     oracle: dict[str, Any] | None = None
+    upstream: dict[str, Any] = {}
 
     def __getitem__(self, name: str) -> Any:
         try:

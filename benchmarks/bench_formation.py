@@ -34,6 +34,12 @@ def grid(n: int, spacing: float = 0.5) -> list[list[float]]:
     return [[spacing * (j % side - (side - 1) / 2), spacing * (j // side - (side - 1) / 2), 0.7 * (j % 3 - 1)] for j in range(n)]
 
 
+# the law composed with a scripted flight of the camera (agents/multi/scripted_flight.py)
+MOVING = ("agents[0].behaviour=[flying_camera_formation,scripted_flight]", "agents[0].params={}")
+DRIFT_YAW = (*MOVING, "agents[0].params.scripted_flight.velocity=[0.2,0.1,0.0]", "agents[0].params.scripted_flight.period=12",
+             "agents[0].params.scripted_flight.yaw_rate=0.35")
+
+
 def run_cell(formation: list[list[float]], seed: int, steps: int = 400, extra: tuple[str, ...] = ()) -> dict[str, float]:
     over = [f"seed={seed}", f"sim.steps={steps}", f"agents[1].count={len(formation)}",
             f"agents[0].sensors.camera.goal_formation={yaml.safe_dump(formation, default_flow_style=True).strip()}", *extra]
@@ -80,10 +86,10 @@ def main() -> None:
     ], seeds)
     table("Camera motion (6 robots, hexagon, noise-free; the law never reads the motion)", [
         ("static", HEX, ()),
-        ("drift 0.2 m/s, period 12 s", HEX, ("agents[0].params.velocity=[0.2,0.1,0.0]", "agents[0].params.period=12")),
-        ("yaw 0.35 rad/s", HEX, ("agents[0].params.yaw_rate=0.35",)),
-        ("drift + yaw", HEX, ("agents[0].params.velocity=[0.2,0.1,0.0]", "agents[0].params.period=12", "agents[0].params.yaw_rate=0.35")),
-        ("climb 0.0125 m/s, 3.5 -> 4.0 m (s != 1)", HEX, ("agents[0].params.velocity=[0.0,0.0,0.0125]", "agents[0].params.period=0")),
+        ("drift 0.2 m/s, period 12 s", HEX, (*MOVING, "agents[0].params.scripted_flight.velocity=[0.2,0.1,0.0]", "agents[0].params.scripted_flight.period=12")),
+        ("yaw 0.35 rad/s", HEX, (*MOVING, "agents[0].params.scripted_flight.yaw_rate=0.35")),
+        ("drift + yaw", HEX, DRIFT_YAW),
+        ("climb 0.0125 m/s, 3.5 -> 4.0 m (s != 1)", HEX, (*MOVING, "agents[0].params.scripted_flight.velocity=[0.0,0.0,0.0125]", "agents[0].params.scripted_flight.period=0")),
     ], seeds, steps=400)
     table("Pixel noise (6 robots, hexagon, static camera)", [
         ("0 px, eps_rho 0.0015", HEX, ()),
@@ -94,12 +100,10 @@ def main() -> None:
     table("Feedforward, message loss, origin of the scale removal (6 robots, hexagon)", [
         ("feedforward off", HEX, ()),
         ("feedforward on", HEX, ("agents[0].params.feedforward=true",)),
-        ("feedforward on, drift + yaw", HEX, ("agents[0].params.feedforward=true", "agents[0].params.velocity=[0.2,0.1,0.0]",
-                                              "agents[0].params.period=12", "agents[0].params.yaw_rate=0.35")),
+        ("feedforward on, drift + yaw", HEX, (*DRIFT_YAW, "agents[0].params.flying_camera_formation.feedforward=true")),
         ("loss 0.3", HEX, ("comms.loss=0.3",)),
         ("scale removed about the principal point", HEX, ("agents[0].params.scale_origin=principal_point",)),
-        ("  ... with drift + yaw", HEX, ("agents[0].params.scale_origin=principal_point", "agents[0].params.velocity=[0.2,0.1,0.0]",
-                                         "agents[0].params.period=12", "agents[0].params.yaw_rate=0.35")),
+        ("  ... with drift + yaw", HEX, (*DRIFT_YAW, "agents[0].params.flying_camera_formation.scale_origin=principal_point")),
     ], seeds)
     table("Rendered image, colour detection (6 robots, hexagon, 320x240, f=250)", [
         ("points 320x240", HEX, ("agents[0].sensors.camera.fx=250", "agents[0].sensors.camera.fy=250", "agents[0].sensors.camera.u0=160",

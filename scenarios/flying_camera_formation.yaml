@@ -3,8 +3,10 @@
 #     square: [[0.6,0.6,0],[-0.6,0.6,1.57],[-0.6,-0.6,3.14],[0.6,-0.6,-1.57]]
 #     line:   [[-0.9,0,1.57],[-0.3,0,1.57],[0.3,0,1.57],[0.9,0,1.57]]
 #     vee:    [[0,0.6,0],[-0.4,0.2,0.5],[0.4,0.2,-0.5],[-0.8,-0.2,1],[0.8,-0.2,-1]]
-#   camera drifting: agents[0].params.velocity=[0.2,0.1,0.0] agents[0].params.period=12
-#   camera yawing:   agents[0].params.yaw_rate=0.35
+#   moving camera (the law composed with a scripted flight that owns the camera's action):
+#     agents[0].behaviour=[flying_camera_formation,scripted_flight] agents[0].params={}
+#     then camera drifting: agents[0].params.scripted_flight.velocity=[0.2,0.1,0.0] agents[0].params.scripted_flight.period=12
+#          camera yawing:   agents[0].params.scripted_flight.yaw_rate=0.35
 #   pixel noise:     agents[0].sensors.camera.noise_px=0.5 agents[0].params.eps_rho=0.003
 #   rendered image:  agents[0].sensors.camera.render=true agents[0].params.detect=image
 # The camera keeps the height of its goal pose (the desired image's): the deck's constrained H has h33 = 1.
@@ -37,7 +39,7 @@ agents:
         goal_formation: [[0.8, 0.0, 1.5708], [0.4, 0.69, 3.1416], [-0.4, 0.69, 3.1416],
                          [-0.8, 0.0, -1.5708], [-0.4, -0.69, 0.0], [0.4, -0.69, 0.0]]
     behaviour: flying_camera_formation
-    params: {k_v: 0.8, k_w: 2.0, height_gain: 3.0, eps_rho: 0.0015, velocity: [0.0, 0.0, 0.0], yaw_rate: 0.0, period: 0.0}
+    params: {k_v: 0.8, k_w: 2.0, height_gain: 3.0, eps_rho: 0.0015}
     init: {poses: [[0.2, -0.1, 3.5, 0.3]]}
     goal: {pose: [0.0, 0.0, 3.5, 0.0]}
   - group: robot

@@ -29,7 +29,7 @@ import numpy as np
 from agents.base import Decision
 from comms.messages import decode, encode
 from swarm import config
-from swarm.registry import behaviour
+from swarm.registry import behaviour, spec_behaviour_class
 from swarm.runtime.executors import InProcess, agent_rng
 
 
@@ -65,13 +65,15 @@ def check_behaviour(scenario: str | config.Scenario, steps: int = 10, overrides:
         raise BehaviourCheckError(f"{f.agent}: raised during the run: {f.error}")
     checked = 0
     for spec in sim.specs:
-        cls = behaviour(spec.behaviour)
-        try:
-            msgspec.convert({**spec.params, "__no_such_param__": 1}, cls.Params)
-        except msgspec.ValidationError:
-            pass
-        else:
-            raise BehaviourCheckError(f"{spec.behaviour}: Params accepts unknown keys (use forbid_unknown_fields=True)")
+        cls = spec_behaviour_class(spec)
+        layers = [(behaviour(r.name), spec.params.get(r.name, {})) for r in spec.layers] or [(cls, spec.params)]
+        for c, params in layers:
+            try:
+                msgspec.convert({**params, "__no_such_param__": 1}, c.Params)
+            except msgspec.ValidationError:
+                pass
+            else:
+                raise BehaviourCheckError(f"{c.name}: Params accepts unknown keys (use forbid_unknown_fields=True)")
         a, b = cls(), cls()
         a.reset(spec, agent_rng(sc.seed, spec.index))
         np.random.seed(12345)

@@ -93,15 +93,45 @@ class Init(Strict):
 
 
 class Goal(Strict):
+    """Where a group's goal images are taken: one of ``pose`` (every agent's), ``poses`` (one per
+    agent) or ``path`` (a sequence of views, every agent's), and optionally ``reference`` (one
+    view apart from them: AgentSpec.reference_view). The one resolution of these fields is
+    :meth:`view_poses`."""
+
     pose: list[float] | None = None
     poses: list[list[float]] | None = None
     path: list[list[float]] | None = None
-    reference: list[float] | None = None  # a reference view apart from the goal views (AgentSpec.reference_view)
+    reference: list[float] | None = None
+
+    def __post_init__(self) -> None:
+        given = [k for k in ("pose", "poses", "path") if getattr(self, k) is not None]
+        if len(given) > 1:
+            raise ValueError(f"{' and '.join(given)} exclude each other: give one of them")
+        if self.path is not None and not self.path:
+            raise ValueError("path: expected at least one pose")
+
+    @property
+    def kind(self) -> str | None:
+        """Which field gives the goal views: "pose", "poses", "path" or None."""
+        return next((k for k in ("pose", "poses", "path") if getattr(self, k) is not None), None)
+
+    def view_poses(self, j: int) -> list[list[float]]:
+        """The poses of agent j's goal views, in order (empty without a goal view)."""
+        if self.path is not None:
+            return self.path
+        if self.poses is not None:
+            return [self.poses[j]]
+        return [self.pose] if self.pose is not None else []
+
+    def final_pose(self, j: int) -> list[float] | None:
+        """Agent j's goal: the pose of its last goal view (the end of a path)."""
+        views = self.view_poses(j)
+        return views[-1] if views else None
 
 
 class AgentGroup(Strict):
     group: Name
-    behaviour: str
+    behaviour: str | list[str]   # a list composes layers on each robot (agents.compose)
     count: PosInt = 1
     body: dict[str, Any] = msgspec.field(default_factory=lambda: {"kind": "unicycle"})
     sensors: dict[str, dict[str, Any]] = {}
@@ -109,6 +139,20 @@ class AgentGroup(Strict):
     init: Init = msgspec.field(default_factory=Init)
     goal: Goal | None = None
     oracle: bool = False
+
+    def layers(self) -> list[str]:
+        """Names of the behaviours the group runs: its layers, or its one behaviour."""
+        from swarm.registry import layer_names
+
+        return layer_names(self.behaviour)
+
+    def runs(self, name: str) -> bool:
+        """Whether the group runs behaviour ``name``, alone or as a layer of a composition."""
+        return name in self.layers()
+
+    def params_of(self, name: str) -> dict[str, Any]:
+        """The (validated) params of the behaviour ``name`` the group runs, alone or as a layer."""
+        return self.params if self.behaviour == name else self.params.get(name, {})
 
 
 class RecordOptions(Strict):
@@ -302,6 +346,7 @@ def load_raw(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> 
 def validate(raw: dict) -> Scenario:
     """Validate the whole scenario, including each body's, sensor's and behaviour's parameters."""
     from swarm.registry import behaviours, plugin_modules
+    from swarm.requirements import check_group
     from swarm.sensing.scene import PlaneSpec
     from swarm.sensing.sensors import SENSORS
     from swarm.world.bodies import BODIES
@@ -334,9 +379,7 @@ def validate(raw: dict) -> Scenario:
             missing = SENSORS[skind].scenario_error(g.sensors[sname], sc.world)
             if missing is not None:
                 raise ConfigError(f"{_fmt_path(at + ['sensors', sname, missing[0]])}: {missing[1]}")
-        if g.behaviour not in known:
-            raise ConfigError(f"{_fmt_path(at + ['behaviour'])}: expected one of {sorted(known)}, got {g.behaviour!r}")
-        g.params = msgspec.to_builtins(convert(g.params, known[g.behaviour].Params, at + ["params"]))
+        g.params = _behaviour_params(g, known, at)
         pd = BODIES[kind].pose_dim
         if g.init.poses is not None:
             if len(g.init.poses) != g.count:
@@ -361,6 +404,7 @@ def validate(raw: dict) -> Scenario:
                 for j, p in enumerate(rows):
                     if len(p) != pd:
                         raise ConfigError(f"{_fmt_path(at + ['goal', key])}: expected {pd} numbers per {kind} pose, got {len(p)}")
+        check_group(gi, g)
     from swarm.metrics import METRICS
 
     for mi, m in enumerate(sc.metrics):
@@ -374,6 +418,31 @@ def validate(raw: dict) -> Scenario:
     if not math.isfinite(sc.sim.dt * sc.sim.steps):
         raise ConfigError("sim: dt * steps must be finite")
     return sc
+
+
+def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int]) -> dict[str, Any]:
+    """The group's validated params: the behaviour's, or for a list of layers {layer: params}."""
+    names = g.behaviour if isinstance(g.behaviour, list) else [g.behaviour]
+    if not names:
+        raise ConfigError(f"{_fmt_path(at + ['behaviour'])}: expected a behaviour name or a non-empty list of them")
+    for li, n in enumerate(names):
+        if n not in known:
+            where = at + ["behaviour"] + ([li] if isinstance(g.behaviour, list) else [])
+            raise ConfigError(f"{_fmt_path(where)}: expected one of {sorted(known)}, got {n!r}")
+    if not isinstance(g.behaviour, list):
+        return msgspec.to_builtins(convert(g.params, known[g.behaviour].Params, at + ["params"]))
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{_fmt_path(at + ['behaviour'])}: a layer may appear once, got {names}")
+    for key in g.params:
+        if key not in names:
+            raise ConfigError(f"{_fmt_path(at + ['params', key])}: not a layer of this group (its layers: {', '.join(names)})")
+    out = {}
+    for n in names:
+        raw = g.params.get(n, {})
+        if not isinstance(raw, dict):
+            raise ConfigError(f"{_fmt_path(at + ['params', n])}: expected a mapping of {n}'s params, got {raw!r}")
+        out[n] = msgspec.to_builtins(convert(raw, known[n].Params, at + ["params", n]))
+    return out
 
 
 def load(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

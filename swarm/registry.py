@@ -10,7 +10,9 @@ import pkgutil
 from functools import lru_cache
 from pathlib import Path
 
-from agents.base import Behaviour
+from agents.base import AgentSpec, Behaviour
+from agents.compose import Composite, Stack, load_layer_class
+from agents.spec import LayerRef
 
 
 def _walk(package: str) -> list[str]:
@@ -75,11 +77,41 @@ def behaviour_path(name: str) -> tuple[str, str]:
     return cls.__module__, cls.__qualname__
 
 
+def spec_behaviour_path(spec: AgentSpec) -> tuple[str, str]:
+    """(module, class name) of the behaviour an agent runs: its stack when ``spec.layers``."""
+    if spec.layers:
+        return Stack.__module__, Stack.__qualname__
+    return behaviour_path(spec.behaviour)
+
+
+def spec_behaviour_class(spec: AgentSpec) -> type[Behaviour]:
+    return load_behaviour_class(*spec_behaviour_path(spec))
+
+
+def layer_classes(entry: str | list[str]) -> list[type[Behaviour]]:
+    """The behaviours a group's ``behaviour:`` runs as layers: the list's, a named composite's
+    ``layer_classes``, or the one behaviour itself."""
+    if isinstance(entry, list):
+        return [behaviour(n) for n in entry]
+    cls = behaviour(entry)
+    if issubclass(cls, Composite) and cls.layer_classes:
+        return list(cls.layer_classes)
+    return [cls]
+
+
+def layer_names(entry: str | list[str]) -> list[str]:
+    """Names of the behaviours a group runs (see :func:`layer_classes`); metrics and figures of a
+    behaviour apply to every group that runs it, alone or as a layer."""
+    return [c.name for c in layer_classes(entry)]
+
+
+def layer_refs(names: list[str]) -> list[LayerRef]:
+    """The spec's LayerRefs of a list of behaviour names (a stack)."""
+    return [LayerRef(name=n, module=m, qualname=q) for n in names for m, q in [behaviour_path(n)]]
+
+
 def load_behaviour_class(module: str, qualname: str) -> type[Behaviour]:
-    obj = importlib.import_module(module)
-    for part in qualname.split("."):
-        obj = getattr(obj, part)
-    return obj  # type: ignore[return-value]
+    return load_layer_class(module, qualname)
 
 
 @lru_cache(maxsize=1)

@@ -18,3 +18,27 @@ def consensus_raw(n: int = 6, steps: int = 40, **sim) -> dict:
         }],
         "metrics": ["heading_spread", "connectivity"],
     }
+
+
+def composed_raw(n: int = 4, steps: int = 40, **sim) -> dict:
+    """Association composed with a consumer of its labels: each robot runs
+    ``[data_association, epipole_consensus]``, the consensus pairing neighbours' features by the
+    association's global labels (``correspondences: labels``)."""
+    return {
+        "name": "tiny_composed", "seed": 2,
+        "sim": {"dt": 0.1, "steps": steps, **sim},
+        "world": {"bounds": [-6, 6, -6, 6], "landmarks": [
+            {"kind": "walls", "count": 200, "low": [-6, -6, 0.2], "high": [6, 6, 2.0]},
+            {"kind": "box", "count": 60, "low": [-4, -4, 0.0], "high": [4, 4, 1.5]}]},
+        "comms": {"range": 4.0},
+        "agents": [{
+            "group": "robot", "count": n, "behaviour": ["data_association", "epipole_consensus"],
+            "body": {"kind": "unicycle", "v_max": 0.5, "w_max": 1.0},
+            "sensors": {"camera": {"kind": "pinhole", "fx": 250, "fy": 250, "u0": 320, "v0": 240, "width": 640, "height": 480,
+                                   "noise_px": 0.2, "desc_noise": 0.05, "max_range": 8.0}},
+            "params": {"data_association": {"max_dist": 1.1, "ratio": 0.95},
+                       "epipole_consensus": {"correspondences": "labels", "K": 0.3, "min_inliers": 8}},
+            "init": {"random": {"low": [-1.5, -1.5, 0.6], "high": [1.5, 1.5, 2.0], "min_separation": 0.8}},
+        }],
+        "metrics": ["heading_spread"],
+    }

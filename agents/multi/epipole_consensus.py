@@ -38,6 +38,14 @@ sorted by neighbour index): ``pair_nbr`` (agent index), ``pair_d`` (d_ij), ``pai
 ``pair_e_ij``, ``pair_e_ji`` (pixels), ``pair_s`` (depth-sign product), ``pair_inliers``,
 ``pair_k`` and ``pair_k_own`` (steps of the neighbour's and the own image used).
 
+``correspondences: descriptors`` (default) matches the two robots' descriptors (mutual nearest
+neighbours); ``correspondences: labels`` takes them from the global labels of a distributed
+association layer stepped before this one on the same robot (``labels_from``, e.g.
+``behaviour: [data_association, epipole_consensus]``): the robot tags its current features with
+the labels of the features the association labelled (its own features, matched to its own
+current ones by descriptor within ``relabel_distance``: a local operation), sends (uv, labels) and pairs a neighbour's
+features by equal label. Until the association says done, the robot has no labels and waits.
+
 Other parameters: ``history`` own images kept for the synchronous pairing (at least
 ``comms.latency + 1``); ``min_inliers`` / ``min_inlier_ratio`` decide when two views share
 enough to use the link (a forward camera shares nothing with a neighbour looking away, so the
@@ -55,6 +63,7 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.multi.epipole_geometry import assumed_intrinsics, mutual_nearest, relative_heading, slides_to_framework_rate
 from agents.observations import CameraReading, Observation
+from agents.spec import CameraSpec, Needs, SensorNeed
 from agents.vision.features import Features, detect_and_describe, match_features
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
 from comms.messages import Message
@@ -74,12 +83,14 @@ class EpipoleConsensusFeatures(Message):
     desc: np.ndarray
     size: tuple[int, int]
     K: np.ndarray | None = None
+    labels: np.ndarray | None = None  # (N,) global labels of the features (-1: none), labels mode
 
 
 class EpipoleConsensus(Behaviour):
     """Align headings from the epipoles of images exchanged with one-hop neighbours."""
 
     name = "epipole_consensus"
+    messages = (EpipoleConsensusFeatures,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         K: Annotated[float, msgspec.Meta(gt=0)] = 0.3
@@ -99,15 +110,18 @@ class EpipoleConsensus(Behaviour):
         ransac_iters: Annotated[int, msgspec.Meta(gt=0)] = 500
         history: Annotated[int, msgspec.Meta(gt=0)] = 4
         info_slots: Annotated[int, msgspec.Meta(gt=0)] = 12
+        correspondences: Literal["descriptors", "labels"] = "descriptors"
+        labels_from: str = "data_association"
+        relabel_distance: Annotated[float, msgspec.Meta(gt=0)] = 1.5
+
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return Needs(sensors={p.camera: SensorNeed(CameraSpec, param="camera", render=p.features == "image")},
+                     body=("unicycle",), after=(p.labels_from,) if p.correspondences == "labels" else ())
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        cam = spec.sensors.get(p.camera)
-        if cam is None or cam.get("kind") != "pinhole":
-            raise ValueError(f"{spec.id}: params.camera: epipole_consensus needs a pinhole sensor named {p.camera!r}")
-        if p.features == "image" and not cam.get("render", False):
-            raise ValueError(f"{spec.id}: params.features: 'image' needs sensors.{p.camera}.render: true")
         self.history: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.norm = cv2.NORM_HAMMING if (p.features == "image" and p.detector == "orb") else cv2.NORM_L2
 
@@ -121,10 +135,26 @@ class EpipoleConsensus(Behaviour):
         f = detect_and_describe(cam.image, p.detector, p.max_features)
         return f.points, f.descriptors
 
-    def _match(self, own: tuple[np.ndarray, np.ndarray], nbr: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def _labelled(self, obs: Observation, feats: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Global labels (-1: none) of the current features, from the association layer's products:
+        the labelled features are the robot's own, matched to the current ones by descriptor."""
+        up = obs.upstream.get(self.params.labels_from)
+        labels = np.full(len(feats[0]), -1, dtype=np.int64)
+        if not up or not up.get("done") or not len(feats[0]):
+            return labels
+        ref_desc, ref_labels = np.asarray(up["desc"], np.float32), np.asarray(up["labels"], np.int64)
+        i_cur, i_ref = mutual_nearest(np.asarray(feats[1], np.float32), ref_desc, self.params.relabel_distance)
+        labels[i_cur] = ref_labels[i_ref]
+        return labels
+
+    def _match(self, own: tuple[np.ndarray, ...], nbr: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Mutual nearest neighbours by descriptor (symmetric in the two robots): exact L2 (k-d
         tree) for float descriptors (landmarks, SIFT; landmark matches farther than
         ``landmark_desc_distance`` are dropped), OpenCV's cross-checked Hamming matcher for ORB."""
+        if self.params.correspondences == "labels":  # equal global labels; a label is on one feature per robot
+            t1, t2 = np.flatnonzero(own[2] >= 0), np.flatnonzero(nbr[2] >= 0)
+            _, i1, i2 = np.intersect1d(own[2][t1], nbr[2][t2], assume_unique=True, return_indices=True)
+            return own[0][t1[i1]], nbr[0][t2[i2]]
         if self.norm == cv2.NORM_HAMMING:
             def feats(uv, desc):
                 n = len(uv)
@@ -145,7 +175,7 @@ class EpipoleConsensus(Behaviour):
         robot transposes F. So without noise the two get the same F and the same inliers.
         """
         p = self.params
-        nbr = (np.asarray(msg.uv, float), np.asarray(msg.desc))
+        nbr = (np.asarray(msg.uv, float), np.asarray(msg.desc), msg.labels)
         i, j = self.spec.index, msg.index
         first, second = (own, nbr) if i < j else (nbr, own)
         x1, x2 = self._match(first, second)
@@ -177,6 +207,9 @@ class EpipoleConsensus(Behaviour):
         p = self.params
         cam: CameraReading = obs[p.camera]
         feats = self._features(cam)
+        labels = self._labelled(obs, feats) if p.correspondences == "labels" else None
+        if labels is not None:
+            feats = (feats[0], feats[1], labels)
         self.history[obs.k] = feats
         for k in [k for k in self.history if k <= obs.k - p.history]:
             del self.history[k]
@@ -204,6 +237,12 @@ class EpipoleConsensus(Behaviour):
             slots[:, c] = r
         info = {"w_i": float(w_i), "links": len(rows), "neighbours": len(latest)}
         info.update({n: slots[c] for c, n in enumerate(PAIR_KEYS)})
-        out = EpipoleConsensusFeatures(k=obs.k, index=self.spec.index, uv=feats[0], desc=feats[1], size=tuple(cam.size),
-                                       K=np.asarray(cam.K, float) if p.beta is None else None)
+        if labels is None:
+            out = EpipoleConsensusFeatures(k=obs.k, index=self.spec.index, uv=feats[0], desc=feats[1], size=tuple(cam.size),
+                                           K=np.asarray(cam.K, float) if p.beta is None else None)
+        else:  # the labelled features only, and no descriptors: the labels are the correspondences
+            tagged = labels >= 0
+            out = EpipoleConsensusFeatures(k=obs.k, index=self.spec.index, uv=feats[0][tagged], desc=np.zeros((0, 0), np.float32),
+                                           size=tuple(cam.size), K=np.asarray(cam.K, float) if p.beta is None else None,
+                                           labels=labels[tagged])
         return Decision(action=np.array([p.v, turn]), outbox=[out], info=info)

@@ -7,9 +7,10 @@ desired homography H^d = H_nonrigid diag(1/s, 1/s, 1), p^d = (H^d)^-1 p', and th
 image-based law (steps 1-2 together, then step 3).
 
 What the camera knows: its intrinsics K, the image of the desired configuration (its goal view,
-``spec.goal_views[0][sensor]``) and what it sees now. Not its height, not its own motion (the
-scripted ``velocity``/``yaw_rate`` below move the body; the law never reads them), not the robots'
-poses. Robots are told apart by their markers (``formation_markers`` sensor): by the decoded
+``spec.goal_views[0][sensor]``) and what it sees now. Not its height, not its own motion, not the
+robots' poses. The law does not move the camera (its action is zero): a moving camera is a
+composition with a layer that owns the action, e.g. ``behaviour: [flying_camera_formation,
+scripted_flight]`` (agents/multi/scripted_flight.py). Robots are told apart by their markers (``formation_markers`` sensor): by the decoded
 descriptor code (``detect: points``) or by the marker colour in the rendered image
 (``detect: image``); robot number j is agent ``<robot_group>_j``.
 
@@ -63,8 +64,10 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.formation_robot import MARKER_PALETTE, FlycamCommand, tag_code
+from agents.markers import MARKER_PALETTE, tag_code
+from agents.multi.formation_robot import FlycamCommand
 from agents.observations import CameraReading, Observation
+from agents.spec import GoalNeed, MarkerCameraSpec, Needs, SensorNeed
 from agents.vision.homography import similarity_homography, similarity_parameters, transfer
 from comms.messages import Message
 
@@ -206,20 +209,16 @@ class FlyingCameraFormation(Behaviour):
         scale_origin: Literal["centroid", "principal_point"] = "centroid"
         rigid_tol_s: Pos = 0.01
         rigid_tol_res: Pos = 0.01
-        # the camera's own motion, scripted: body-frame velocity (forward, left, up) times
-        # sin(2 pi t / period) (constant if period = 0) and a constant yaw rate; the law never reads it
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        yaw_rate: float = 0.0
-        period: Annotated[float, msgspec.Meta(ge=0)] = 0.0
+
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return Needs(sensors={p.sensor: SensorNeed(MarkerCameraSpec, param="sensor", look="down", render=p.detect == "image")},
+                     body=("flying_camera",),
+                     goal=GoalNeed(views=1, hint="goal: {pose: [x, y, z, yaw]}: its view is the image of the desired configuration"))
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        if p.sensor not in spec.sensors:
-            raise ValueError(f"{spec.id}: params.sensor: no sensor {p.sensor!r}; it has {sorted(spec.sensors)}")
-        if not spec.goal_views or p.sensor not in spec.goal_views[0]:
-            raise ValueError(f"{spec.id}: flying_camera_formation needs a goal pose for its group (goal.pose): "
-                             "its view is the image of the desired configuration")
         goal = self._markers(spec.goal_views[0][p.sensor])
         if len(goal) < 2:
             raise ValueError(f"{spec.id}: the desired image shows {len(goal)} complete robot markers; need >= 2")
@@ -245,11 +244,6 @@ class FlyingCameraFormation(Behaviour):
                 out[j] = (c, n)
         return out
 
-    def _motion(self, t: float) -> np.ndarray:
-        p = self.params
-        f = np.sin(2 * np.pi * t / p.period) if p.period > 0 else 1.0
-        return np.array([*(np.asarray(p.velocity) * f), p.yaw_rate])
-
     # -- the law ---------------------------------------------------------------------------
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
@@ -257,7 +251,7 @@ class FlyingCameraFormation(Behaviour):
         info: dict = {"s": np.nan, "residual": np.nan, "rigid": 0.0, "seen": 0.0, "H": np.full(9, np.nan),
                       "rho": np.full(n, np.nan), "v_cmd": np.full(n, np.nan), "w_cmd": np.full(n, np.nan),
                       "stage": np.zeros(n)}
-        action = self._motion(obs.t)
+        action = np.zeros(4)  # the law commands the robots, not the camera
         cur = self._markers(obs[p.sensor])
         seen = [j for j in self.tags if j in cur]
         info["seen"] = float(len(seen))

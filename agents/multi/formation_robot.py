@@ -14,9 +14,6 @@ and waits, and writes an event when it starts and stops waiting.
 Frames: the deck's (x, y, phi) is the framework's unicycle (x, y, theta) with the same axes and
 phi = theta - pi/2 (:func:`unicycle_to_slide`); v and w are the same numbers in both, so the
 command is applied unchanged. Sign convention: w > 0 turns counter-clockwise seen from above.
-
-It also holds the markers' code book shared by the camera's sensor and decoder:
-:func:`tag_code` (descriptor printed on robot j) and :data:`MARKER_PALETTE` (its colour).
 """
 
 from __future__ import annotations
@@ -28,21 +25,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.spec import Needs
 from comms.messages import Message
-
-# BGR colours of the rendered markers, robot j -> MARKER_PALETTE[j]; far from the renderer's
-# background (200, 170, 140) and from each other in hue.
-MARKER_PALETTE: tuple[tuple[int, int, int], ...] = (
-    (0, 0, 255), (0, 255, 0), (255, 0, 0), (0, 255, 255), (255, 0, 255), (255, 255, 0),
-    (0, 128, 255), (128, 0, 255), (0, 255, 128), (255, 0, 128), (128, 255, 0), (40, 40, 40),
-)
-
-
-def tag_code(j: int, dim: int) -> np.ndarray:
-    """Unit descriptor (dim,) printed on robot number j's body marker (its nose marker shows -code)."""
-    v = np.random.default_rng(np.random.SeedSequence([0xF1CA, int(j)])).standard_normal(dim)
-    return v / np.linalg.norm(v)
-
 
 def unicycle_to_slide(pose: np.ndarray) -> np.ndarray:
     """Framework unicycle (x, y, theta) -> the deck's (x, y, phi), phi = theta - pi/2 (wrapped).
@@ -76,10 +60,15 @@ class FormationRobot(Behaviour):
     """Ground robot that applies the flying camera's (v, w) and stops when it hears nothing."""
 
     name = "formation_robot"
+    messages = (FlycamCommand,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         v_max: Annotated[float, msgspec.Meta(gt=0)] = 0.5
         w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
+
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return Needs(body=("unicycle",))
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)

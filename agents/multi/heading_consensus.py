@@ -20,8 +20,9 @@ from typing import Annotated
 import msgspec
 import numpy as np
 
-from agents.base import AgentSpec, Behaviour, Decision
+from agents.base import Behaviour, Decision
 from agents.observations import Observation
+from agents.spec import CompassSpec, Needs, SensorNeed
 from comms.messages import Message
 
 
@@ -40,16 +41,16 @@ class HeadingConsensus(Behaviour):
     """Align headings with one-hop neighbours by exchanging compass headings (baseline)."""
 
     name = "heading_consensus"
+    messages = (HeadingMsg,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         K: Annotated[float, msgspec.Meta(gt=0)] = 0.5
         v: float = 0.2
         w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
 
-    def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
-        super().reset(spec, rng)
-        if "compass" not in spec.sensors:
-            raise ValueError(f"{spec.id}: heading_consensus needs a `compass` sensor")
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return Needs(sensors={"compass": SensorNeed(CompassSpec)}, body=("unicycle",))
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         theta = obs["compass"].heading

@@ -40,11 +40,11 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.association.behaviour import AssociationParams
+from agents.multi.association.behaviour import PROTOCOL_MESSAGES, AssociationParams
 from agents.multi.association.matching import match_pair
 from agents.multi.association.node import DONE, AssociationNode, NodeConfig
-from agents.multi.association.readings import RelativeRobotsReading  # noqa: F401 - decoded in agent processes
 from agents.observations import Observation
+from agents.spec import Needs, RelativeRobotsSpec, SensorNeed, StereoSpec
 from comms.messages import Message
 
 
@@ -110,6 +110,7 @@ class MapMerging(Behaviour):
     """Distributed localization in a common frame and merging of local landmark maps under global labels."""
 
     name = "map_merging"
+    messages = (*PROTOCOL_MESSAGES, MapMergePose, MapMergeLayer)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         stereo: str = "stereo"
@@ -120,15 +121,15 @@ class MapMerging(Behaviour):
         epipolar_px: Annotated[float, msgspec.Meta(gt=0)] = 2.0
         association: AssociationParams = msgspec.field(default_factory=AssociationParams)
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return Needs(sensors={p.stereo: SensorNeed(StereoSpec, param="stereo"),
+                              p.ranges: SensorNeed(RelativeRobotsSpec, param="ranges")}, body=("unicycle",))
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        for key in (p.stereo, p.ranges):
-            if key not in spec.sensors:
-                raise ValueError(f"{spec.id}: params: no sensor {key!r}; it has {sorted(spec.sensors)}")
-        from swarm.sensing.sensors import Mount
-
-        self.T_body_mid = Mount(**spec.sensors[p.stereo].get("mount", {})).transform()
+        self.T_body_mid = np.asarray(spec.sensors[p.stereo].T_body_rig, float)
         a = p.association
         self.node = AssociationNode(spec.index, NodeConfig(a.max_dist, a.ratio, a.resolution, a.exchange_steps))
         self.is_anchor = spec.index == p.anchor

@@ -59,6 +59,7 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.multi.fuzzy_follow import FuzzyFollowParams, flc
 from agents.observations import Observation, StereoReading
+from agents.spec import Needs, SensorNeed, StereoSpec
 from agents.vision.stereo_target import TargetDetection, detect_target
 from agents.vision.triangulation import distance_and_deviation, triangulate_rectified
 from comms.messages import Message
@@ -248,20 +249,16 @@ class StereoFollower(Behaviour):
     name = "stereo_follower"
     Params = StereoFollowerParams
 
+    @classmethod
+    def needs(cls, p: StereoFollowerParams) -> Needs:
+        return Needs(sensors={p.sensor: SensorNeed(StereoSpec, param="sensor", render=True)}, body=("diffdrive", "unicycle"))
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
-        sensor = spec.sensors.get(self.params.sensor)
-        if sensor is None:
-            raise ValueError(f"{spec.id}: stereo_follower needs a stereo sensor named {self.params.sensor!r} "
-                             f"(params.sensor); it has {sorted(spec.sensors)}")
-        if not sensor.get("render", False):
-            raise ValueError(f"{spec.id}: sensors.{self.params.sensor}.render must be true (the follower works from images)")
         body = spec.body
-        self.kind = body.get("kind")
+        self.kind = body.kind
         if self.kind == "diffdrive":
-            self.r, self.l = float(body["wheel_radius"]), float(body["axle_length"])
-        elif self.kind != "unicycle":
-            raise ValueError(f"{spec.id}: stereo_follower drives a diffdrive or unicycle body, got {self.kind!r}")
+            self.r, self.l = float(body.constant("wheel_radius")), float(body.constant("axle_length"))
         self.law = LAWS[self.params.controller]
         self.seen: bool | None = None  # None until the first measurement
         self.motion = LeaderMotion(self.params.ff_gain)

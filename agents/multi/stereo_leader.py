@@ -21,8 +21,9 @@ from typing import Annotated
 import msgspec
 import numpy as np
 
-from agents.base import AgentSpec, Behaviour, Decision
+from agents.base import Behaviour, Decision
 from agents.observations import Observation
+from agents.spec import Needs
 from comms.messages import Message
 
 __all__ = ["LeaderSegment", "StereoLeader", "leader_command"]
@@ -65,10 +66,9 @@ class StereoLeader(Behaviour):
     name = "stereo_leader"
     Params = StereoLeaderParams
 
-    def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
-        super().reset(spec, rng)
-        if spec.body.get("kind") != "unicycle":
-            raise ValueError(f"{spec.id}: stereo_leader drives a unicycle body, got {spec.body.get('kind')!r}")
+    @classmethod
+    def needs(cls, p: StereoLeaderParams) -> Needs:
+        return Needs(body=("unicycle",))
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         v, w = leader_command(obs.t, self.params.segments)

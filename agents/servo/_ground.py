@@ -24,34 +24,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents.servo.modes import MODES
+from agents.spec import CameraSpec, GoalNeed, Needs, SensorNeed
 from agents.vision.camera_geometry import planar_pose_in_target_frame
 from agents.vision.trifocal1d import bearing_vectors_from_angles
 
-# mode codes written to Decision.info["mode"] by every law here (read by swarm/metrics/servo.py
-# and swarm/viz/figures/servo_laws.py)
-MODES = {"start": 0, "decoupling": 1, "bounded": 2, "depth": 3, "orientation": 4,
-         "track_T1": 5, "track_T2": 6, "hold": 7, "blend": 8, "homography": 9, "lost": 10}
-MODE_NAMES = {v: k for k, v in MODES.items()}
+
+def ground_needs(sensor: str, types: type | tuple[type, ...] = CameraSpec, param: str = "camera",
+                 render: bool = False, views: int = 1, hint: str = "goal: {pose: [x, y, theta]}") -> Needs:
+    """What a ground-robot servo law needs: the sensor named by ``params.<param>`` (rendering
+    when it works from images), a unicycle body (its action is (v, w)) and ``views`` goal views."""
+    return Needs(sensors={sensor: SensorNeed(types, param=param, render=render)}, body=("unicycle",),
+                 goal=GoalNeed(views=views, path=views > 1, hint=hint))
 
 
 # ---------------------------------------------------------------------------------------------
 # frame conversions
-
-
-def require_sensor(spec, sensor: str, param: str = "camera") -> None:
-    """A one-line error when the agent has no sensor of that name (named by ``params.<param>``)."""
-    if sensor not in spec.sensors:
-        raise ValueError(f"{spec.id}: params.{param}: no sensor {sensor!r}; the agent has {sorted(spec.sensors)}")
-
-
-def goal_view(spec, sensor: str, law: str, param: str = "camera", index: int = 0):
-    """The reading of ``sensor`` in the agent's goal view ``index`` (the first by default), with
-    one-line errors when the scenario gives no such sensor (named by the law's
-    ``params.<param>``) or no goal."""
-    require_sensor(spec, sensor, param)
-    if not spec.goal_views:
-        raise ValueError(f"{spec.id}: {law} needs a goal image (scenario `goal: {{pose: [x, y, theta]}}`)")
-    return spec.goal_views[index][sensor]
 
 
 def deck_pose(pose_xytheta: np.ndarray, target_xytheta: np.ndarray) -> tuple[float, float, float]:

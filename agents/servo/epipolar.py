@@ -97,7 +97,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view, sat
+from agents.spec import Needs
+from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
@@ -196,10 +197,14 @@ class EpipolarServo(Behaviour):
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.camera, render=p.features == "image")
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        self.goal = goal_view(spec, p.camera, "servo_epipolar")
+        self.goal = spec.goal_views[0][p.camera]
         self.goal_matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.initial = None
         self.init_matcher = None

@@ -56,7 +56,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, goal_view, sat
+from agents.spec import Needs
+from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
@@ -106,10 +107,14 @@ class EpipoleHomographyServo(Behaviour):
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.camera, render=p.features == "image")
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        self.goal = goal_view(spec, p.camera, "servo_epipole_homography")
+        self.goal = spec.goal_views[0][p.camera]
         self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.e0: tuple[float, float] | None = None
         self.h_start: tuple[float, float, float] | None = None

@@ -95,7 +95,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import goal_view
+from agents.spec import Needs
+from agents.servo._ground import ground_needs
 from agents.servo._planar_target import centred_pixels, match_descriptors, planar_homography
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
@@ -198,10 +199,14 @@ class _FovBase(Behaviour):
         freeze: Annotated[float, msgspec.Meta(ge=0)] = 0.05
         camera: str = "camera"
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.camera)
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        g = goal_view(spec, p.camera, self.name, index=-1)
+        g = spec.goal_views[-1][p.camera]
         if len(g.uv) < 4:
             raise ValueError(f"{spec.id}: the goal image shows {len(g.uv)} target features, at least 4 needed")
         self.K = np.asarray(g.K, float)

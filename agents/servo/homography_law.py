@@ -43,7 +43,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, goal_view
+from agents.spec import Needs
+from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, ground_needs
 from agents.vision.homography import planar_motion_from_homography
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
@@ -146,10 +147,14 @@ class HomographyServo(Behaviour):
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.camera, render=p.features == "image")
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        self.goal = goal_view(spec, p.camera, "servo_homography")
+        self.goal = spec.goal_views[0][p.camera]
         self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.init: tuple[float, float, float, float] | None = None   # h13_0, h33_0, phi0, gt
         self.modes = ModeLog()

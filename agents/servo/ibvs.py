@@ -32,8 +32,9 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.spec import Needs
 from agents.servo._planar_target import camera_twist_to_body, match_descriptors, normalised, planar_pose, scale_twist
-from agents.servo.pbvs import GoalTarget, mount_of
+from agents.servo.pbvs import GoalTarget, target_needs
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
@@ -70,12 +71,16 @@ class IBVS(Behaviour):
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         camera: str = "camera"
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return target_needs(p.camera)
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
         self.goal = GoalTarget(spec, p.camera, p.goal_normal, p.goal_depth)
         self.Z_goal = self.goal.X[:, 2]
-        self.T_body_camera = mount_of(spec, p.camera)
+        self.T_body_camera = np.asarray(spec.sensors[p.camera].T_body_camera, float)
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params

@@ -30,27 +30,26 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import goal_view, require_sensor
 from agents.servo._planar_target import (camera_twist_to_body, lift_to_plane, match_descriptors, normalised,
                                          planar_pose, rotation_log, scale_twist)
+from agents.spec import CameraSpec, GoalNeed, Needs, SensorNeed
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 
-def mount_of(spec: AgentSpec, camera: str) -> np.ndarray:
-    """T_body_camera of the named camera sensor of this agent (from its scenario block)."""
-    from swarm.sensing.sensors import Mount
-
-    require_sensor(spec, camera)
-    return msgspec.convert(spec.sensors[camera].get("mount", {}), Mount).transform()
+def target_needs(camera: str) -> Needs:
+    """What IBVS and PBVS need: the camera named by ``params.camera`` on a free-flying camera body
+    (their action is the body twist) and the goal image of the target."""
+    return Needs(sensors={camera: SensorNeed(CameraSpec, param="camera")}, body=("free_camera",),
+                 goal=GoalNeed(views=1, hint="goal: {pose: [x, y, z, roll, pitch, yaw]}"))
 
 
 class GoalTarget:
     """The goal image's features and their 3D points on the target plane (goal camera frame)."""
 
     def __init__(self, spec: AgentSpec, camera: str, n: tuple[float, float, float], d: float) -> None:
-        g = goal_view(spec, camera, spec.behaviour, index=-1)
+        g = spec.goal_views[-1][camera]
         if len(g.uv) < 4:
             raise ValueError(f"{spec.id}: the goal image shows {len(g.uv)} features, at least 4 needed")
         self.K = np.asarray(g.K, float)
@@ -77,11 +76,15 @@ class PBVS(Behaviour):
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         camera: str = "camera"
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return target_needs(p.camera)
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
         self.goal = GoalTarget(spec, p.camera, p.goal_normal, p.goal_depth)
-        self.T_body_camera = mount_of(spec, p.camera)
+        self.T_body_camera = np.asarray(spec.sensors[p.camera].T_body_camera, float)
         self.last = np.zeros(6)
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:

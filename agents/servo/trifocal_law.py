@@ -91,7 +91,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import ModeLog, clip_action, cosine_decay, deck_bearings, goal_view, match_descriptors, sat
+from agents.spec import BearingSpec, Needs
+from agents.servo._ground import ModeLog, clip_action, cosine_decay, deck_bearings, ground_needs, match_descriptors, sat
 from agents.servo._omni_features import OmniTriplets, ransac_trifocal
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 from comms.messages import Message
@@ -231,10 +232,14 @@ class TrifocalServo(Behaviour):
         ransac_px: Pos = 2.0            # panorama columns, RANSAC transfer-error threshold
         ransac_iters: Annotated[int, msgspec.Meta(ge=1)] = 200
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.sensor, BearingSpec, param="sensor", render=p.features == "image")
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        self.goal = goal_view(spec, p.sensor, "servo_trifocal", param="sensor")
+        self.goal = spec.goal_views[0][p.sensor]
         self.omni = OmniTriplets(self.goal.image, ratio=p.ratio) if p.features == "image" else None
         self.initial = None
         self.start: dict | None = None     # t0, xi_ini, phi1

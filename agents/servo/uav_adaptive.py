@@ -88,6 +88,7 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
+from agents.spec import BodySpec, CameraSpec, GoalNeed, ImuSpec, Needs, SensorNeed
 from agents.servo.uav_homography_errors import (
     E3,
     DesiredErrorModel,
@@ -207,31 +208,36 @@ class UavAdaptiveTracking(Behaviour):
         camera: str = "camera"
         imu: str = "imu"
 
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        def body_check(body: BodySpec) -> str | None:
+            if body.constant("input") != "thrust_rate":
+                return "needs body.input: thrust_rate (eq 21 controls the thrust rate)"
+            try:
+                check_stability(p.k1, p.k2, p.k3, p.k4, p.k5, float(body.constant("mass")))
+            except ValueError as e:
+                return f"params.{e}"
+            return None
+
+        n = 2 * p.harmonics + 1
+        return Needs(sensors={p.camera: SensorNeed(CameraSpec, param="camera", look="down"),
+                              p.imu: SensorNeed(ImuSpec, param="imu")},
+                     body=("quadrotor",), body_check=body_check,
+                     goal=GoalNeed(views=n, reference=True, path=True,
+                                   hint=f"goal.path: one period of >= {n} desired poses, goal.reference: [x, y, z, yaw] at F*"))
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
         body = spec.body
-        if body.get("kind") != "quadrotor" or body.get("input") != "thrust_rate":
-            raise ValueError(f"{spec.id}: uav_adaptive needs body kind 'quadrotor' with input 'thrust_rate' (eq 21)")
-        for s, kind in ((p.camera, "pinhole"), (p.imu, "imu")):
-            if spec.sensors.get(s, {}).get("kind") != kind:
-                raise ValueError(f"{spec.id}: uav_adaptive needs a {kind!r} sensor named {s!r}")
-        if spec.sensors[p.camera].get("mount", {}).get("look") != "down":
-            raise ValueError(f"{spec.id}: sensors.{p.camera}.mount.look must be 'down' (the paper's camera frame)")
-        self.m, self.g = float(body["mass"]), float(body["gravity"])
-        check_stability(p.k1, p.k2, p.k3, p.k4, p.k5, self.m)
-        Ib = np.asarray(body["inertia"], float)
+        self.m, self.g = float(body.constant("mass")), float(body.constant("gravity"))
+        Ib = np.asarray(body.constant("inertia"), float)
         self.I = M_DOWN.T @ np.diag(Ib) @ M_DOWN  # inertia in the paper's body axes
-        self.Tdot_max = float(body["thrust_rate_max"])
+        self.Tdot_max = float(body.constant("thrust_rate_max"))
         self.gains = Gains(p.k1, p.k2, p.k3, self.m, self.g, p.gamma1, p.gamma2, p.x_term)
         self.gains_boosted = Gains(p.k1, p.k2, p.k3, self.m, self.g, max(p.gamma1, p.gamma1_boost),
                                    max(p.gamma2, p.gamma2_boost), p.x_term)
         views = spec.goal_views
-        if spec.reference_view is None:
-            raise ValueError(f"{spec.id}: uav_adaptive needs the reference image at F*: goal.reference: [x, y, z, yaw]")
-        if len(views) < 2 * p.harmonics + 1:
-            raise ValueError(f"{spec.id}: goal.path must hold >= {2 * p.harmonics + 1} desired poses (one period), "
-                             f"got {len(views)}")
         ref = spec.reference_view[p.camera]
         self.desc_ref = np.asarray(ref.desc)
         self.p_ref = calibrated(ref.uv, ref.K)

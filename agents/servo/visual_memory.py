@@ -57,7 +57,8 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.servo._ground import require_sensor
+from agents.spec import Needs
+from agents.servo._ground import ground_needs
 from agents.servo._planar_target import image_error, match_descriptors
 from agents.vision.essential import essential_from_fundamental, recover_pose_from_essential
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
@@ -151,14 +152,17 @@ class VisualMemory(Behaviour):
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         camera: str = "camera"
 
+        def __post_init__(self) -> None:
+            if self.v_min > self.v_max:
+                raise ValueError(f"v_min: must not exceed v_max ({self.v_max}), got {self.v_min}")
+
+    @classmethod
+    def needs(cls, p: Params) -> Needs:
+        return ground_needs(p.camera, views=2, hint="a taught route: goal: {path: [[x, y, theta], ...]}, >= 2 key poses")
+
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        require_sensor(spec, p.camera)
-        if len(spec.goal_views) < 2:
-            raise ValueError(f"{spec.id}: visual_memory_nav needs a taught route (`goal: {{path: [...]}}`, >= 2 key poses)")
-        if p.v_min > p.v_max:
-            raise ValueError(f"{spec.id}: params.v_min: must not exceed v_max ({p.v_max})")
         self.keys = [v[p.camera] for v in spec.goal_views]
         self.K = np.asarray(self.keys[0].K, float)
         self.ax = float(self.K[0, 0])

@@ -67,8 +67,8 @@ def epipole_estimate_error(ctx: MetricContext) -> float:
     hist = _history(ctx)
     mode = "oriented"
     for g in ctx.scenario.agents:
-        if g.behaviour == "epipole_consensus":
-            mode = g.params.get("ambiguity", "oriented")
+        if g.runs("epipole_consensus"):
+            mode = g.params_of("epipole_consensus").get("ambiguity", "oriented")
     worst = 0.0
     for i, j, ko, kn, w, _ in _pairs(ctx):
         th = true_theta_ij(hist, i, j, ko, kn)

@@ -29,7 +29,7 @@ __all__ = ["rig_geometry", "target_in_rig", "true_d_phi"]
 
 def rig_geometry(sc: Any, world: Any) -> dict[str, Any]:
     """Indices of the follower and leader groups, the target's placement, the rig's mount and d_d."""
-    fol = next((g for g in sc.agents if g.behaviour == "stereo_follower"), None)
+    fol = next((g for g in sc.agents if g.runs("stereo_follower")), None)
     if fol is None:
         raise ValueError("stereo_follow metrics: no agent group runs stereo_follower")
     target = next((p for p in sc.world.planes if p.get("kind") == "carried_target"), None)

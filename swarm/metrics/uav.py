@@ -38,7 +38,7 @@ def uav_groups(scenario: Any) -> list[tuple[int, Any]]:
     """(agent offset, group) of every group running uav_adaptive."""
     out, offset = [], 0
     for g in scenario.agents:
-        if g.behaviour == BEHAVIOUR:
+        if g.runs(BEHAVIOUR):
             out.append((offset, g))
         offset += g.count
     return out

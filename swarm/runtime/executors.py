@@ -110,13 +110,13 @@ class InProcess(Executor):
     name = "inprocess"
 
     def start(self, specs: list[AgentSpec], seed: int) -> None:
-        from swarm.registry import behaviour
+        from swarm.registry import spec_behaviour_class
 
         self.specs = specs
         self.behaviours = []
         self.active = np.ones(len(specs), dtype=bool)
         for spec in specs:
-            b = behaviour(spec.behaviour)()
+            b = spec_behaviour_class(spec)()
             try:
                 b.reset(spec, agent_rng(seed, spec.index))
             except Exception as e:

@@ -93,7 +93,7 @@ class Processes(RemoteExecutor):
         self.bytes_received = 0
 
     def start(self, specs: list[AgentSpec], seed: int) -> None:
-        from swarm.registry import behaviour_path
+        from swarm.registry import spec_behaviour_path
 
         ctx = mp.get_context("spawn")
         self.specs = specs
@@ -101,14 +101,14 @@ class Processes(RemoteExecutor):
         self.failures = []
         for spec in specs:
             parent, child = ctx.Pipe(duplex=True)
-            module, qualname = behaviour_path(spec.behaviour)
+            module, qualname = spec_behaviour_path(spec)
             p = ctx.Process(target=agent_worker, args=(child, module, qualname, encode(spec), seed),
                             name=f"swarm-agent-{spec.id}", daemon=True)
             p.start()
             child.close()
             self.procs.append(p)
             self.conns.append(parent)
-        self._replies = frames.reply_decoder()  # after behaviour_path imported the behaviours and their records
+        self._replies = frames.reply_decoder()  # after spec_behaviour_path imported the behaviours and their records
         start_timeout = self.start_timeout if self.start_timeout is not None else 60.0 + 5.0 * len(specs)
         replies = self._collect(list(range(len(specs))), start_timeout)
         for i, frame in replies.items():

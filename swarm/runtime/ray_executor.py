@@ -99,7 +99,7 @@ class RayExecutor(RemoteExecutor):
     def start(self, specs: list[AgentSpec], seed: int) -> None:
         import ray
 
-        from swarm.registry import behaviour_path
+        from swarm.registry import spec_behaviour_path
 
         if not ray.is_initialized():
             if self.address:
@@ -118,9 +118,9 @@ class RayExecutor(RemoteExecutor):
         remote = ray.remote(num_cpus=0)(AgentGroupWorker)
         self.actors = []
         for chunk in self.chunks:
-            entries = [(*behaviour_path(specs[i].behaviour), encode(specs[i])) for i in chunk]
+            entries = [(*spec_behaviour_path(specs[i]), encode(specs[i])) for i in chunk]
             self.actors.append(remote.options(name=None).remote(entries, seed))
-        self._replies = frames.batch_reply_decoder()  # after behaviour_path imported the behaviours' records
+        self._replies = frames.batch_reply_decoder()  # after spec_behaviour_path imported the behaviours' records
         readies = self._gather([a.ready.remote() for a in self.actors])
         for chunk, r in zip(self.chunks, readies):
             if r is None:

@@ -34,6 +34,7 @@ from comms.graph import CommGraph
 from comms.router import LinkModel, LinkReport, Router
 from swarm.config import Scenario
 from swarm.metrics import METRICS, MetricContext
+from swarm.registry import layer_refs
 from swarm.sensing.observe import Sensing
 from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
@@ -178,11 +179,16 @@ class Simulation:
         goal_world = self.goal_world()
         specs = []
         for gi, (g, grp) in enumerate(zip(sc.agents, self.world.groups)):
+            body = grp.body.record()
+            sensors = {name: sensor.record() for name, sensor in self.sensing.sensors[gi].items()}
+            stacked = isinstance(g.behaviour, list)
+            layers = layer_refs(g.behaviour) if stacked else []
+            name = "+".join(g.behaviour) if stacked else g.behaviour
             for j in range(g.count):
                 views: list[dict[str, Any]] = []
                 reference = None
                 if g.goal is not None:
-                    poses = g.goal.path or ([g.goal.poses[j]] if g.goal.poses else [g.goal.pose] if g.goal.pose else [])
+                    poses = g.goal.view_poses(j)
                     ref = [g.goal.reference] if g.goal.reference is not None else []
                     if poses or ref:  # one batch, the reference first: one order of the noise draws
                         T = np.stack([goal_matrix(grp.body, p) for p in ref + poses])
@@ -190,9 +196,9 @@ class Simulation:
                         if ref:
                             reference, views = views[0], views[1:]
                 specs.append(AgentSpec(
-                    id=f"{g.group}_{j}", index=grp.offset + j, group=g.group, behaviour=g.behaviour,
-                    dt=sc.sim.dt, body=dict(g.body), sensors={k: dict(v) for k, v in g.sensors.items()},
-                    params=dict(g.params), goal_views=views, reference_view=reference, oracle=g.oracle,
+                    id=f"{g.group}_{j}", index=grp.offset + j, group=g.group, behaviour=name, dt=sc.sim.dt,
+                    body=body, sensors=sensors, params=dict(g.params), goal_views=views, reference_view=reference,
+                    oracle=g.oracle, layers=layers,
                 ))
         return specs
 

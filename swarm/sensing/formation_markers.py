@@ -8,7 +8,7 @@ steps 1-3) needs both the robot's image position and its image orientation phi_m
 image and in the image of the desired configuration): the deck's robots carry such markers.
 
 Identification (no true ids reach the behaviour): the marker of robot number j (``robot_j``)
-carries the code ``tag_code(j, code_dim)`` (agents/multi/formation_robot.py): the body disc's
+carries the code ``tag_code(j, code_dim)`` (agents/markers.py): the body disc's
 descriptor is +code, the nose dot's -code, so a decoder recovers (j, role) from ``desc`` alone,
 with ``desc_noise`` added like any descriptor. In the rendered image (``render: true``) robot j's
 body disc and nose dot are painted in ``MARKER_PALETTE[j]``: identity by colour, role by size.
@@ -30,7 +30,8 @@ from typing import Annotated, Any
 import msgspec
 import numpy as np
 
-from agents.multi.formation_robot import MARKER_PALETTE, tag_code
+from agents.markers import MARKER_PALETTE, tag_code
+from agents.spec import MarkerCameraSpec
 from agents.observations import CameraReading
 from swarm.sensing.pinhole import project, visible
 from swarm.sensing.sensors import Pinhole, PinholeParams
@@ -66,6 +67,10 @@ class FormationMarkers(Pinhole):
 
     kind = "formation_markers"
     Params = FormationMarkerParams
+
+    def record(self) -> MarkerCameraSpec:
+        p = self.p
+        return MarkerCameraSpec(**p.camera_fields(self.T_body_camera), group=p.group, nose=p.nose, code_dim=p.code_dim)
 
     def _robot_poses(self, world: Any, live: bool) -> np.ndarray:
         if not live and self.p.goal_formation:

@@ -19,7 +19,8 @@ from typing import Annotated
 import msgspec
 import numpy as np
 
-from agents.multi.association.readings import RelativeRobotsReading
+from agents.observations import RelativeRobotsReading
+from agents.spec import RelativeRobotsSpec
 from swarm.sensing.sensors import Sensor
 
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
@@ -35,6 +36,9 @@ class RelativeRobots(Sensor):
         kind: str = "relative_robots"
         noise: NonNeg = 0.05
         max_range: Positive = 1e9
+
+    def record(self) -> RelativeRobotsSpec:
+        return RelativeRobotsSpec(kind=self.kind, noise=self.p.noise, max_range=self.p.max_range)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         pos = world.positions()

@@ -20,6 +20,7 @@ import msgspec
 import numpy as np
 
 from agents.observations import BearingReading, CameraReading, CompassReading, ImuReading, OdometryReading, StereoReading
+from agents.spec import (BearingSpec, CameraSpec, CompassSpec, ImuSpec, OdometrySpec, SensorSpec, StereoSpec, fov)
 from swarm.sensing.pinhole import intrinsics, mount_transform, project, visible
 from swarm.world.so3 import rpy_to_R, wrap
 
@@ -43,7 +44,8 @@ class Mount(msgspec.Struct, forbid_unknown_fields=True):
 
 
 class Sensor:
-    """Base class: ``kind``, ``Params`` and ``observe``."""
+    """Base class: ``kind``, ``Params``, ``observe`` and ``record`` (what a behaviour is told of
+    the sensor: its typed record of agents.spec)."""
 
     kind: ClassVar[str] = ""
     Params: ClassVar[type[msgspec.Struct]]
@@ -61,6 +63,10 @@ class Sensor:
         """What this sensor's validated ``params`` need from the scenario's ``world`` block and
         do not get, as (param name, message), or None (checked once, by swarm.config.validate)."""
         return None
+
+    def record(self) -> SensorSpec:
+        """The sensor as its behaviour sees it (agents.spec); subclasses give their own record."""
+        return SensorSpec(kind=self.kind)
 
     def observe(self, T_world_body: np.ndarray, world: Any, agents: np.ndarray, rng: np.random.Generator,
                 states: np.ndarray | None = None, body: Any = None) -> list[tuple[Any, dict[str, Any]]]:
@@ -96,6 +102,13 @@ class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
 
     def K(self) -> np.ndarray:
         return intrinsics(self.fx, self.fy, self.u0, self.v0, self.skew)
+
+    def camera_fields(self, T_body_camera: np.ndarray) -> dict[str, Any]:
+        """The fields of a :class:`~agents.spec.CameraSpec` for a camera at ``T_body_camera``."""
+        K, size = self.K(), (self.width, self.height)
+        return dict(kind=self.kind, K=K, size=size, T_body_camera=T_body_camera, look=self.mount.look,
+                    noise_px=self.noise_px, max_range=self.max_range, z_near=self.z_near, fov=fov(K, size),
+                    render=self.render, render_every=self.render_every, sees=self.sees)
 
 
 def _marker_descriptors(n: int, dim: int) -> np.ndarray:
@@ -174,6 +187,9 @@ class Pinhole(Sensor):
         super().__init__(params)
         self.T_body_camera = params.mount.transform()
 
+    def record(self) -> CameraSpec:
+        return CameraSpec(**self.p.camera_fields(self.T_body_camera))
+
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         return camera_view(self.p, T_world_body @ self.T_body_camera, world, agents, rng)
 
@@ -198,6 +214,13 @@ class Stereo(Sensor):
         off2 = np.eye(4)
         off2[0, 3] = params.baseline / 2.0
         self.T_body_right = T @ off2
+        self.T_body_rig = T
+
+    def record(self) -> StereoSpec:
+        p = self.p
+        return StereoSpec(kind=self.kind, left=CameraSpec(**{**p.camera_fields(self.T_body_left), "kind": "pinhole"}),
+                          right=CameraSpec(**{**p.camera_fields(self.T_body_right), "kind": "pinhole"}),
+                          baseline=p.baseline, T_body_rig=self.T_body_rig, render=p.render)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         left = camera_view(self.p, T_world_body @ self.T_body_left, world, agents, rng)
@@ -241,6 +264,11 @@ class Bearing(Sensor):
         if params.get("render") and not world.planes:
             return "render", "true needs textured planes in world.planes (walls, boxes...)"
         return None
+
+    def record(self) -> BearingSpec:
+        p = self.p
+        return BearingSpec(kind=self.kind, noise=p.noise, max_range=p.max_range, render=p.render, width=p.width,
+                           height=p.height, mount_height=p.mount_height, render_every=p.render_every)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         lm = world.landmarks
@@ -287,6 +315,9 @@ class Compass(Sensor):
         kind: str = "compass"
         noise: NonNeg = 0.0
 
+    def record(self) -> CompassSpec:
+        return CompassSpec(kind=self.kind, noise=self.p.noise)
+
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         yaw = np.arctan2(T_world_body[:, 1, 0], T_world_body[:, 0, 0])
         if self.p.noise > 0:
@@ -303,6 +334,9 @@ class Odometry(Sensor):
         kind: str = "odometry"
         noise_v: NonNeg = 0.0
         noise_w: NonNeg = 0.0
+
+    def record(self) -> OdometrySpec:
+        return OdometrySpec(kind=self.kind, noise_v=self.p.noise_v, noise_w=self.p.noise_w)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         n = len(T_world_body)
@@ -333,6 +367,9 @@ class Imu(Sensor):
         kind: str = "imu"
         noise_omega: NonNeg = 0.0
         noise_velocity: NonNeg = 0.0
+
+    def record(self) -> ImuSpec:
+        return ImuSpec(kind=self.kind, noise_omega=self.p.noise_omega, noise_velocity=self.p.noise_velocity)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
         n = len(T_world_body)

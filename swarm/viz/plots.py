@@ -49,8 +49,10 @@ def pyplot():
 def behaviours_of(run: RunData) -> list[str]:
     import yaml
 
+    from swarm.registry import layer_names
+
     cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    return list(dict.fromkeys(g["behaviour"] for g in cfg["agents"]))
+    return list(dict.fromkeys(n for g in cfg["agents"] for n in layer_names(g["behaviour"])))
 
 
 def _goals(run: RunData) -> dict[str, np.ndarray]:

@@ -16,6 +16,7 @@ from typing import Annotated, ClassVar
 import msgspec
 import numpy as np
 
+from agents.spec import BodySpec
 from swarm.world.so3 import expm_so3, make_T, orthonormalise, rot_z, rpy_to_R, skew, wrap
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
@@ -74,6 +75,11 @@ class BodyModel:
     def stop_action(self, n: int) -> np.ndarray:
         """The action of a robot that stops (zero velocities, hover thrust for a quadrotor)."""
         return np.zeros((n, self.action_dim))
+
+    def record(self) -> BodySpec:
+        """The body as its behaviour sees it: kind, action names and limits, constants."""
+        return BodySpec(kind=self.kind, action_names=tuple(self.action_names), action_low=self.action_low,
+                        action_high=self.action_high, constants=msgspec.to_builtins(self.p))
 
 
 def _planar_pose(x: np.ndarray, z: float = 0.0) -> np.ndarray:

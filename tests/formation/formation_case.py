@@ -31,13 +31,19 @@ def grid(n: int, spacing: float = 0.5) -> list[list[float]]:
 
 def raw(formation: list[list[float]], steps: int = 200, seed: int = 1, cam_init=(0.2, -0.1, 0.3),
         robot_init: dict | None = None, noise_px: float = 0.0, params: dict | None = None,
-        comms: dict | None = None, cam_height: float = 3.5, **sensor: Any) -> dict:
+        comms: dict | None = None, cam_height: float = 3.5, motion: dict | None = None, **sensor: Any) -> dict:
+    """A scenario dict; ``motion`` (scripted_flight params) composes the law with a scripted
+    flight of the camera (behaviour: [flying_camera_formation, scripted_flight])."""
     n = len(formation)
+    behaviour: Any = "flying_camera_formation"
+    if motion is not None:
+        behaviour = ["flying_camera_formation", "scripted_flight"]
+        params = {"flying_camera_formation": params or {}, "scripted_flight": motion}
     return {
         "name": "tiny_flycam", "seed": seed, "sim": {"dt": 0.1, "steps": steps},
         "comms": comms or {"range": 5.0},
         "agents": [
-            {"group": "camera", "count": 1, "behaviour": "flying_camera_formation",
+            {"group": "camera", "count": 1, "behaviour": behaviour,
              "body": {"kind": "flying_camera"},
              "sensors": {"camera": {"kind": "formation_markers", "group": "robot", "mount": {"look": "down"},
                                     "noise_px": noise_px, "goal_formation": copy.deepcopy(formation), **sensor}},
@@ -60,7 +66,7 @@ def run(r: dict, executor: str | None = None) -> dict[str, Any]:
     try:
         for _ in range(r["sim"]["steps"]):
             s = sim.step()
-            out["info"].append(s.decisions[0].info)
+            out["info"].append(law_info(s.decisions[0].info))
             out["events"].extend(s.events)
             out["metrics"].append(s.metrics)
             out["cam"].append(s.world.states[0][0].copy())
@@ -69,6 +75,14 @@ def run(r: dict, executor: str | None = None) -> dict[str, Any]:
         sim.close()
     out["final"] = out["metrics"][-1]
     return out
+
+
+def law_info(info: dict[str, Any]) -> dict[str, Any]:
+    """The formation law's own info, alone or as the first layer of a composition."""
+    prefix = "flying_camera_formation."
+    if not any(k.startswith(prefix) for k in info):
+        return info
+    return {k[len(prefix):]: v for k, v in info.items() if k.startswith(prefix)}
 
 
 def moved(formation: list[list[float]], dx: float, dy: float, dth: float) -> list[list[float]]:

@@ -42,8 +42,8 @@ def test_with_half_a_pixel_of_noise_the_error_stays_within_the_stated_bound():
 
 
 def test_the_cameras_own_drift_and_yaw_do_not_prevent_convergence():
-    params = {"velocity": [0.2, 0.1, 0.0], "period": 12.0, "yaw_rate": 0.35}
-    out = run(raw(SHAPES["hexagon"], steps=250, seed=4, params=params))
+    motion = {"velocity": [0.2, 0.1, 0.0], "period": 12.0, "yaw_rate": 0.35}
+    out = run(raw(SHAPES["hexagon"], steps=250, seed=4, motion=motion))
     cam = np.asarray(out["cam"])
     assert np.linalg.norm(cam[:, :2] - cam[0, :2], axis=1).max() > 0.3  # it did drift
     assert np.abs(np.unwrap(cam[:, 3]) - cam[0, 3]).max() > 5.0  # and yaw
@@ -57,7 +57,7 @@ def test_a_drifting_or_yawing_camera_leaves_the_robots_paths_unchanged(motion):
     ri = {"random": {"low": [-0.9, -0.9, -3.1], "high": [0.9, 0.9, 3.1], "min_separation": 0.35}}
     common = dict(steps=200, seed=2, cam_init=(0.0, 0.0, 0.3), robot_init=ri)
     a = run(raw(SHAPES["square"], **common))
-    b = run(raw(SHAPES["square"], params=motion, **common))
+    b = run(raw(SHAPES["square"], motion=motion, **common))
     cam = np.asarray(b["cam"])
     assert np.abs(np.unwrap(cam[:, 3]) - cam[0, 3]).max() > 3.0  # the camera did turn
     if "velocity" in motion:

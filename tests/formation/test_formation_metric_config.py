@@ -53,7 +53,6 @@ def test_a_misspelt_gain_is_an_error_naming_the_key():
 def test_a_camera_without_a_goal_image_says_what_it_needs():
     r = raw(SHAPES["square"])
     del r["agents"][0]["goal"]
-    sim = Simulation(config.validate(r))
-    with pytest.raises(ValueError, match="needs a goal pose"):
-        sim.reset()
-    sim.close()
+    with pytest.raises(config.ConfigError, match=r"^agents\[0\] \(group camera, flying_camera_formation\): needs a goal view .*"
+                                                 r"image of the desired configuration\)$"):
+        config.validate(r)

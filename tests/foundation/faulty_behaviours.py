@@ -14,7 +14,8 @@ from swarm.registry import register_behaviour
 
 @register_behaviour
 class Faulty(Behaviour):
-    """Drives straight; agent `victim` fails at step `at` by raising, exiting or hanging."""
+    """Drives straight; agent `victim` fails at step `at` by raising, exiting or hanging, or
+    cannot start (``how: reset``: its reset raises, as on an image it cannot use)."""
 
     name = "test_faulty"
 
@@ -23,6 +24,11 @@ class Faulty(Behaviour):
         at: int = 3
         how: str = "raise"
         sleep: float = 0.0
+
+    def reset(self, spec, rng):
+        super().reset(spec, rng)
+        if self.params.how == "reset" and spec.index == self.params.victim:
+            raise ValueError("deliberate failure at reset for the test")
 
     def step(self, obs, inbox):
         if self.params.sleep:

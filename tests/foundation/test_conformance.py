@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agents.base import Behaviour, Decision
-from swarm_factories import consensus_raw
+from swarm_factories import composed_raw, consensus_raw
 from swarm import config
 from swarm.check import BehaviourCheckError, check_behaviour
 from swarm.registry import register_behaviour, scenario_files
@@ -50,3 +50,11 @@ def test_heading_consensus_passes():
 @pytest.mark.parametrize("name", sorted(scenario_files()))
 def test_every_shipped_scenario_passes_the_kit(name):
     assert check_behaviour(name, steps=3) > 0
+
+
+def test_a_composition_passes_the_kit_and_a_broken_layer_is_caught():
+    assert check_behaviour(config.validate(composed_raw(steps=12)), steps=12) == 4 * 12
+    raw = consensus_raw(n=2, steps=3)
+    raw["agents"][0].update(behaviour=["heading_consensus", "test_global_random"], params={})
+    with pytest.raises(BehaviourCheckError, match="not deterministic"):
+        check_behaviour(config.validate(raw), steps=3)

@@ -36,7 +36,7 @@ def test_every_module_under_agents_imports_and_every_behaviour_is_registered():
                 for stmt in node.body:
                     if (isinstance(stmt, ast.Assign) and any(getattr(t, "id", "") == "name" for t in stmt.targets)
                             and isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str)
-                            and any("Behaviour" in ast.unparse(b) for b in node.bases)):
+                            and any(word in ast.unparse(b) for b in node.bases for word in ("Behaviour", "Composite"))):
                         declared.add(stmt.value.value)
     assert declared <= set(found), declared - set(found)
     assert "heading_consensus" in found
@@ -60,3 +60,23 @@ def test_packages_listed_in_pyproject_cover_every_package_folder():
         for init in (ROOT / top).rglob("__init__.py"):
             folders.add(".".join(init.parent.relative_to(ROOT).parts))
     assert folders <= listed, f"add to pyproject.toml packages: {sorted(folders - listed)}"
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module a file imports, at any depth (functions included)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+    return out
+
+
+@pytest.mark.parametrize("package", ["agents", "comms"])
+def test_behaviours_and_comms_know_nothing_of_the_framework(package):
+    """DESIGN.md: nothing under agents/ or comms/ imports swarm; comms imports no agents either."""
+    banned = ("swarm",) if package == "agents" else ("swarm", "agents")
+    bad = {str(p.relative_to(ROOT)): sorted(m for m in _imports(p) if m.split(".")[0] in banned)
+           for p in (ROOT / package).rglob("*.py")}
+    assert not {k: v for k, v in bad.items() if v}

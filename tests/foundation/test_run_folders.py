@@ -82,7 +82,10 @@ def test_default_out_folders_never_collide(tmp_path, monkeypatch, capsys):
 def test_a_run_that_cannot_start_leaves_no_default_folder(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     f = scenario_file(tmp_path, steps=2)
-    assert main(["run", f, "--quiet", "--set", "agents[0].sensors={}"]) == 2
+    import faulty_behaviours  # noqa: F401 - registers test_faulty
+
+    over = ["--set", "agents[0].behaviour=test_faulty", "--set", "agents[0].params={how: reset, victim: 0}"]
+    assert main(["run", f, "--quiet", *over]) == 2
     assert "cannot start" in capsys.readouterr().err
     assert list((tmp_path / "runs").iterdir()) == []
 

@@ -132,7 +132,7 @@ def test_goal_images_show_groups_with_goal_poses_at_their_goals():
     raw = {
         "name": "goalworld", "sim": {"steps": 2},
         "agents": [
-            {"group": "cam", "count": 1, "behaviour": "heading_consensus", "body": {"kind": "flying_camera"},
+            {"group": "cam", "count": 1, "behaviour": "scripted_flight", "body": {"kind": "flying_camera"},
              "sensors": {"camera": {"kind": "pinhole", "sees": "robots", "mount": {"look": "down"}}, "compass": {}},
              "init": {"poses": [[0, 0, 4, 0]]}, "goal": {"pose": [0, 0, 4, 0]}},
             {"group": "robot", "count": 2, "behaviour": "heading_consensus", "body": {"kind": "unicycle"},

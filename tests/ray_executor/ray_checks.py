@@ -10,7 +10,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from swarm_factories import consensus_raw
+from swarm_factories import composed_raw, consensus_raw
 import faulty_behaviours  # noqa: F401 - registers test_faulty
 from swarm import config
 from swarm.runtime import AgentFailed, RunLog, Simulation, load_run
@@ -45,7 +45,11 @@ def main() -> None:
         s.run()
     except AgentFailed as e:
         error = str(e)
-    print(json.dumps({"same": same, "steps": int(len(a["k"])), "failure": error}))
+    composed = composed_raw(steps=20)  # a composition (association + a consumer of its labels)
+    ca = run(composed, "inprocess", tmp / "ca")
+    cb = run(composed, "ray", tmp / "cb", agents_per_actor=2)
+    composed_same = all(ca[k].tobytes() == cb[k].tobytes() for k in ("state_robot", "action_robot", "edges"))
+    print(json.dumps({"same": same, "steps": int(len(a["k"])), "failure": error, "composed_same": composed_same}))
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ def test_ray_matches_inprocess_to_the_bit_and_reports_a_dead_actor_by_agent():
     assert r.returncode == 0, r.stderr[-3000:]
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["same"] and result["steps"] == 26
+    assert result["composed_same"]  # a composed behaviour gives the same bits on ray as in process
     assert "agent robot_1 failed at step 3" in result["failure"] and "actor" in result["failure"]
 
 

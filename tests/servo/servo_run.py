@@ -22,7 +22,7 @@ class ServoRun:
 def run_servo(name: str, pose: list[float], steps: int | None = None, overrides: tuple[str, ...] = (),
               executor: str = "inprocess") -> ServoRun:
     """Run scenario ``name`` from ``pose`` (world x, y, theta); errors against its goal pose."""
-    from agents.servo._ground import MODE_NAMES
+    from agents.servo.modes import MODE_NAMES
     from swarm import config
     from swarm.runtime import Simulation
 

@@ -61,9 +61,7 @@ def test_three_step_with_pixel_noise():
 
 
 def test_no_goal_image_is_a_clear_error():
-    from swarm.runtime.tick import Simulation
-    from swarm.config import load
+    from swarm.config import ConfigError, load
 
-    sc = load("servo_fov_3step", ["agents[0].goal=null"])
-    with pytest.raises(Exception, match="needs a goal image"):
-        Simulation(sc).run(1)
+    with pytest.raises(ConfigError, match=r"^agents\[0\] \(group robot, servo_fov_3step\): needs a goal view"):
+        load("servo_fov_3step", ["agents[0].goal=null"])

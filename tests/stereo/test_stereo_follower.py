@@ -10,13 +10,14 @@ from agents.multi.stereo_follower import StereoFollower, lyapunov_law, wheel_spe
 from agents.multi.stereo_leader import LeaderSegment, StereoLeader, leader_command
 from agents.observations import Observation
 from stereo_world import scenario, stereo_at, true_d_phi
+from swarm import config
+from swarm.requirements import body_record, sensor_records
 
 
 def _spec(sc, **params):
     g = sc.agents[1]
     return AgentSpec(id="follower_0", index=1, group="follower", behaviour="stereo_follower", dt=sc.sim.dt,
-                     body=dict(g.body), sensors={k: dict(v) for k, v in g.sensors.items()},
-                     params={**g.params, **params})
+                     body=body_record(g), sensors=sensor_records(g), params={**g.params, **params})
 
 
 def _obs(k, leader):
@@ -46,14 +47,12 @@ def test_lost_stops_and_says_so_regained_tracks_again():
     assert beh.step(_obs(4, seen), []).events == []
 
 
-def test_reset_refuses_a_follower_without_images():
-    sc = scenario()
-    with pytest.raises(ValueError, match="needs a stereo sensor named 'eyes'"):
-        StereoFollower().reset(_spec(sc, sensor="eyes"), np.random.default_rng(0))
-    spec = _spec(sc)
-    spec.sensors["stereo"] = {**spec.sensors["stereo"], "kind": "stereo", "render": False}
-    with pytest.raises(ValueError, match="render must be true"):
-        StereoFollower().reset(spec, np.random.default_rng(0))
+def test_validate_refuses_a_follower_without_images():
+    with pytest.raises(config.ConfigError, match=r"^agents\[1\] \(group follower, stereo_follower\): needs stereo rig sensor "
+                                                 r"\(params.sensor = 'eyes'\); the group's sensors: odometry \(odometry\), stereo \(stereo\)$"):
+        config.load("stereo_follow_circle", ["agents[1].params.sensor=eyes"])
+    with pytest.raises(config.ConfigError, match=r"needs sensors.stereo.render: true \(it works from images\)$"):
+        config.load("stereo_follow_circle", ["agents[1].sensors.stereo.render=false"])
 
 
 def test_leader_schedules_of_the_paper_tables():
@@ -68,6 +67,6 @@ def test_leader_schedules_of_the_paper_tables():
     leader = StereoLeader()
     g = scenario().agents[0]
     leader.reset(AgentSpec(id="leader_0", index=0, group="leader", behaviour="stereo_leader", dt=0.3,
-                           body=dict(g.body), sensors={}, params=dict(g.params)), np.random.default_rng(0))
+                           body=body_record(g), sensors={}, params=dict(g.params)), np.random.default_rng(0))
     dec = leader.step(Observation(k=0, t=0.0, readings={}), [])
     assert np.allclose(dec.action, [0.2, math.radians(8)]) and dec.outbox == []

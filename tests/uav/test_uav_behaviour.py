@@ -4,7 +4,7 @@ judged against ground truth: the world position and the true depth b = 3."""
 import numpy as np
 import pytest
 
-from swarm.config import load
+from swarm.config import ConfigError, load
 from swarm.runtime.tick import Simulation
 
 SCENARIO = "uav_adaptive_tracking"
@@ -63,15 +63,14 @@ def test_published_gains_lose_the_target(tmp_path):
 
 
 def test_violated_stability_condition_is_a_clear_error():
-    sc = load(SCENARIO, ["sim.steps=2", "agents[0].params.k4=0.5"])
-    with pytest.raises(Exception, match=r"k4: must exceed m\^2/\(2 k3\)"):
-        Simulation(sc).reset()
+    with pytest.raises(ConfigError, match=r"^agents\[0\] \(group uav, uav_adaptive\): params.k4: must exceed m\^2/\(2 k3\)"):
+        load(SCENARIO, ["sim.steps=2", "agents[0].params.k4=0.5"])
 
 
 def test_a_missing_reference_image_is_a_clear_error():
-    sc = load(SCENARIO, ["sim.steps=2", "agents[0].goal.reference=null"])
-    with pytest.raises(Exception, match=r"needs the reference image at F\*: goal.reference"):
-        Simulation(sc).reset()
+    with pytest.raises(ConfigError, match=r"^agents\[0\] \(group uav, uav_adaptive\): needs a reference view: goal.reference "
+                                          r"\(.*goal.reference: \[x, y, z, yaw\] at F\*\)$"):
+        load(SCENARIO, ["sim.steps=2", "agents[0].goal.reference=null"])
 
 
 def test_behaviour_sees_only_its_image_and_ins():

@@ -20,6 +20,10 @@ The robot holds still (or drives at (v, w)) and reads its features once, at its 
 ``info``: phase (0 exchange .. 3 done), round, peers, links, kept, inconsistent (own features in
 inconsistent components), waiting (peers it waits for), done, and ``labels`` (max_features,)
 global label of each own feature (-1 before done, NaN padding).
+
+``Decision.products`` (for the later layers of a composition on the same robot, agents.compose):
+``uv`` (n, 2) and ``desc`` (n, D) the robot's associated features, ``labels`` (n,) their global
+labels (-1 before done) and ``done``.
 """
 
 from __future__ import annotations
@@ -30,8 +34,16 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.multi.association import messages as assoc_messages
 from agents.multi.association.node import DONE, AssociationNode, NodeConfig
 from agents.observations import CameraReading, Observation
+from agents.spec import CameraSpec, Needs, SensorNeed
+from comms.messages import Message
+
+#: every message type of the protocol (agents/multi/association/messages.py)
+PROTOCOL_MESSAGES: tuple[type[Message], ...] = tuple(
+    v for v in vars(assoc_messages).values()
+    if isinstance(v, type) and issubclass(v, Message) and v.__module__ == assoc_messages.__name__)
 
 
 class AssociationParams(msgspec.Struct, forbid_unknown_fields=True):
@@ -72,18 +84,23 @@ class DataAssociation(Behaviour):
 
     name = "data_association"
     Params = AssociationParams
+    messages = PROTOCOL_MESSAGES
+
+    @classmethod
+    def needs(cls, p: AssociationParams) -> Needs:
+        return Needs(sensors={p.sensor: SensorNeed(CameraSpec, param="sensor", render=p.features == "opencv")},
+                     body=("unicycle",))
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
-        if p.sensor not in spec.sensors:
-            raise ValueError(f"{spec.id}: params.sensor: no sensor {p.sensor!r}; it has {sorted(spec.sensors)}")
         self.node = AssociationNode(spec.index, NodeConfig(p.max_dist, p.ratio, p.resolution, p.exchange_steps))
         self.uv = np.zeros((0, 2))
+        self.desc = np.zeros((0, 0), np.float32)
 
     def start(self, obs: Observation) -> None:
         uv, desc, _ = features_of(obs[self.params.sensor], self.params)
-        self.uv = uv
+        self.uv, self.desc = uv, desc
         self.node.set_features(desc)
 
     def step(self, obs: Observation, inbox: list) -> Decision:
@@ -91,7 +108,14 @@ class DataAssociation(Behaviour):
             self.start(obs)
         outbox = self.node.step(inbox)
         return Decision(action=np.array([self.params.v, self.params.w]), outbox=outbox, info=self.info(),
-                        events=self.events())
+                        events=self.events(), products=self.products())
+
+    def products(self) -> dict:
+        """The robot's features and their global labels, for the layers after this one."""
+        n = self.node
+        done = n.phase == DONE and n.labels is not None
+        labels = np.asarray(n.labels, np.int64) if done else np.full(len(self.uv), -1, np.int64)
+        return {"uv": self.uv, "desc": self.desc, "labels": labels, "done": done}
 
     def events(self) -> list[str]:
         n = self.node

@@ -37,7 +37,7 @@ SCALE = {("servo_epipole_homography", "h13"): 0.01, ("servo_epipole_homography",
 
 @figures_for(*PANELS)
 def servo_figure(run: RunData, out: Path, behaviour: str) -> list[Path]:
-    from agents.servo._ground import MODE_NAMES
+    from agents.servo.modes import MODE_NAMES
 
     plt = pyplot()
     paths = []
