@@ -123,6 +123,10 @@ class Goal(Strict):
             return [self.poses[j]]
         return [self.pose] if self.pose is not None else []
 
+    def group_poses(self) -> list[list[float]]:
+        """Every goal pose of the group, each once (the path, the agents' poses, or the pose)."""
+        return self.path or self.poses or ([self.pose] if self.pose is not None else [])
+
     def final_pose(self, j: int) -> list[float] | None:
         """Agent j's goal: the pose of its last goal view (the end of a path)."""
         views = self.view_poses(j)

@@ -22,9 +22,9 @@ def goal_errors(ctx: MetricContext) -> tuple[np.ndarray, np.ndarray]:
     for gcfg, g, x in zip(ctx.scenario.agents, ctx.world.groups, ctx.world.states):
         if gcfg.goal is None or not g.body.planar:
             continue
-        goals = gcfg.goal.poses or ([gcfg.goal.pose] * g.count if gcfg.goal.pose else None)
-        if not goals:
+        if gcfg.goal.kind not in ("pose", "poses"):  # a path is a route, not a goal pose
             continue
+        goals = [gcfg.goal.final_pose(j) for j in range(g.count)]
         G = np.asarray(goals, dtype=float)
         pos.append(np.hypot(x[:, 0] - G[:, 0], x[:, 1] - G[:, 1]))
         d = x[:, 2] - G[:, 2]

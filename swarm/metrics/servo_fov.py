@@ -20,7 +20,7 @@ def _goals(ctx: MetricContext):
         if goal is None:
             continue
         for j in range(g.count):
-            pose = goal.path[-1] if goal.path else (goal.poses[j] if goal.poses else goal.pose)
+            pose = goal.final_pose(j)
             if pose is not None:
                 yield gcfg, g, g.offset + j, x[j], np.asarray(pose, float)
 

@@ -609,7 +609,7 @@ class SceneView:
         for gi, (g, grp) in enumerate(zip(self.sc.agents, self.groups)):
             if g.goal is None:
                 continue
-            poses = g.goal.path or g.goal.poses or ([g.goal.pose] if g.goal.pose else [])
+            poses = g.goal.group_poses()
             if not poses:
                 continue
             T = np.stack([goal_matrix(grp.body, p) for p in poses])
