@@ -1,5 +1,7 @@
 name: data_association
-description: distributed feature association (propagation, inconsistency detection, maximum error cut, global labels) over a range-limited graph
+description: 10 robots give their features global labels over the network
+source: 000_591438af36df7527.txt, "Distributed Data Association" (propagation, detection, maximum error cut)
+runtime_s: 1
 seed: 3
 sim: {dt: 0.1, steps: 40, executor: inprocess}
 world:
@@ -26,6 +28,7 @@ agents:
     init:
       random: {low: [-4, -4, -3.14159], high: [4, 4, 3.14159], min_separation: 0.8}
 metrics: [assoc_precision, assoc_recall, assoc_consistent, assoc_done, components]
+goal: {assoc_consistent: == 1, assoc_done: == 1, assoc_recall: '>= 0.85'}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {reward: assoc_precision, reward_scale: 1.0}

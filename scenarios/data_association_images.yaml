@@ -1,5 +1,7 @@
 name: data_association_images
-description: distributed feature association from OpenCV SIFT features of rendered images (a true pair is the same 3D point within 5 cm)
+description: the same, on SIFT features of rendered camera images
+source: 000_591438af36df7527.txt, "Distributed Data Association", on OpenCV SIFT features
+runtime_s: 4
 seed: 3
 sim: {dt: 0.1, steps: 40, executor: inprocess}
 world:
@@ -27,6 +29,7 @@ agents:
     init:
       random: {low: [-4, -4, -3.14159], high: [4, 4, 3.14159], min_separation: 0.8}
 metrics: [assoc_precision_3d, assoc_recall_3d, assoc_consistent, assoc_done, components]
+goal: {assoc_consistent: == 1, assoc_done: == 1, assoc_precision_3d: '>= 0.95'}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {reward: assoc_precision_3d, reward_scale: 1.0}

@@ -9,7 +9,9 @@
 #   heading_consensus's information pattern: --set agents[0].params.pairing=latest
 #   rendered images + SIFT: see RENDERED in tests/epipole_consensus/test_epicons_scenario.py
 name: epipole_consensus
-description: robots align their headings from the epipoles of the features they exchange with one-hop neighbours (000, epipole-based consensus)
+description: 8 robots align their headings from epipoles of shared images
+source: 000_591438af36df7527.txt, "Multi robot control based on epipoles"
+runtime_s: 60
 seed: 0
 sim: {dt: 0.1, steps: 300, executor: inprocess}
 world:
@@ -30,6 +32,7 @@ agents:
     init:
       random: {low: [-2.5, -2.5, -3.14159], high: [2.5, 2.5, 3.14159], min_separation: 0.5}
 metrics: [heading_spread, connectivity, components, epipole_links, epipole_connectivity, epipole_estimate_error, epipole_antisymmetry, epipole_sum_w]
+goal: {heading_spread: <= 0.5 deg}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {reward: heading_spread, reward_scale: -0.01}

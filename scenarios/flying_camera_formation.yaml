@@ -11,7 +11,9 @@
 #   rendered image:  agents[0].sensors.camera.render=true agents[0].params.detect=image
 # The camera keeps the height of its goal pose (the desired image's): the deck's constrained H has h33 = 1.
 name: flying_camera_formation
-description: a flying camera drives 6 ground robots into the formation of a desired image (constrained homography, switched law)
+description: a flying camera drives 6 robots into a formation it sees
+source: 000_591438af36df7527.txt, "Multi robot control with flying camera (H)"
+runtime_s: 10
 seed: 0
 sim: {dt: 0.1, steps: 400, executor: inprocess}
 world:
@@ -53,6 +55,7 @@ agents:
     init:
       random: {low: [-1.1, -0.9, -3.14159], high: [1.1, 0.9, 3.14159], min_separation: 0.3}
 metrics: [formation_shape_error, formation_orientation_error, formation_scale]
+goal: {formation_orientation_error: <= 2 deg, formation_shape_error: <= 2 %}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 100}
 # as a PettingZoo env (swarm.env)
 env: {learners: [robot], reward: formation_shape_error, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: heading_consensus
-description: robots align their headings by exchanging compass headings with one-hop neighbours while driving (baseline)
+description: 12 robots align headings from compass readings (baseline)
+source: consensus on headings, the baseline of epipole_consensus (no vision)
+runtime_s: 1
 seed: 0
 sim: {dt: 0.1, steps: 300, executor: inprocess}
 world:
@@ -16,5 +18,6 @@ agents:
     init:
       random: {low: [-3, -3, -3.14159], high: [3, 3, 3.14159], min_separation: 0.3}
 metrics: [heading_spread, connectivity, components]
+goal: {heading_spread: <= 5 deg}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 env: {reward: heading_spread, reward_scale: -0.01}

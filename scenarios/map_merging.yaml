@@ -1,5 +1,7 @@
 name: map_merging
-description: distributed localization in a common frame from noisy relative positions, then merging of stereo landmark maps under global labels
+description: robots localise in one frame and merge their landmark maps
+source: 000_591438af36df7527.txt, "Distributed Data Association" (map merging)
+runtime_s: 2
 seed: 5
 sim: {dt: 0.1, steps: 60, executor: inprocess}
 world:
@@ -20,6 +22,7 @@ agents:
     init:
       poses: [[-4.5, -0.5, 0.3], [-2.5, 0.8, 2.0], [-0.8, -1.0, -1.2], [1.0, 0.6, 3.0], [2.8, -0.6, 0.9], [4.3, 0.9, -2.4], [0.2, 2.2, 1.6], [-1.6, -2.6, -0.4]]
 metrics: [mm_pose_error, mm_map_error, mm_map_error_mean, assoc_done, connectivity]
+goal: {assoc_done: == 1, mm_map_error: <= 0.2 m, mm_pose_error: <= 0.05 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {unavailable: "the robots stay where they are: map merging runs on fixed relative measurements, there is nothing for a policy to drive"}

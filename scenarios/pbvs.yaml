@@ -1,5 +1,7 @@
 name: pbvs
-description: "PBVS (004): a free-flying camera drives v = -lambda L_p^-1 e_p from the pose estimated on the points of a planar target"
+description: a free-flying camera servos on a pose seen in its image
+source: '004_d58e16c6768b035c.txt, PBVS: v = -lambda L_p^-1 e_p'
+runtime_s: 2
 seed: 0
 sim: {dt: 0.05, steps: 300, executor: inprocess}
 world:
@@ -18,6 +20,7 @@ agents:
     init: {poses: [[0.25, -0.6, 1.15, -1.4708, 0.1, 0.25]]}
     goal: {pose: [0, 0, 1, -1.5708, 0, 0]}
 metrics: [final_pose_error_6dof, final_rotation_error_6dof, fov_violations, lyapunov_increase]
+goal: {final_pose_error_6dof: <= 0.01 m, final_rotation_error_6dof: <= 1 deg, fov_violations: max == 0}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 100}
 # as a PettingZoo env (swarm.env)
 env: {reward: final_pose_error_6dof, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: servo_epipole_homography
-description: epipoles + homography visual servoing of a unicycle to (0, 0, 0 deg), weight delta from the epipolar law (far) to the homography law (near)
+description: a robot drives by epipoles (far), then a homography (near)
+source: 000_591438af36df7527.txt, "Visual control - epipoles + homography"
+runtime_s: 50
 seed: 0
 sim: {dt: 0.1, steps: 450, executor: inprocess}
 world:
@@ -26,6 +28,7 @@ agents:
       poses: [[-4.0, 1.5, -0.2]]
     goal: {pose: [0, 0, 0]}
 metrics: [servo_position_error, servo_heading_error, servo_converged_time, servo_switches, servo_last_switch]
+goal: {servo_heading_error: <= 1 deg, servo_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 100}
 # as a PettingZoo env (swarm.env)
 env: {reward: servo_position_error, reward_scale: -1.0}

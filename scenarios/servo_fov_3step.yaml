@@ -1,5 +1,7 @@
 name: servo_fov_3step
-description: "FoV-constrained homography control, 3 steps (000): rotate to the goal, straight line, rotate; the target plane stays in the image"
+description: homography servoing in 3 steps, target kept in view
+source: 000_591438af36df7527.txt, "Homography-based control with field of view constraints" (3 steps)
+runtime_s: 5
 seed: 0
 sim: {dt: 0.05, steps: 700, executor: inprocess}
 world:
@@ -19,6 +21,7 @@ agents:
     init: {poses: [[-2.5, 0.5, -0.25], [-2.0, -0.6, 0.3], [-2.5, 0.05, 0.0]]}
     goal: {pose: [0, 0, 0]}
 metrics: [servo_b_position_error, servo_b_heading_error, fov_violations, fov_min_margin, servo_b_step, servo_b_time_to_converge]
+goal: {fov_violations: max == 0, servo_b_heading_error: <= 1 deg, servo_b_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 200}
 # as a PettingZoo env (swarm.env)
 env: {reward: servo_b_position_error, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: servo_fov_5step
-description: "FoV-constrained homography control, 5 steps with subgoals G1-G5 (000): rotation, forward T-curve, rotation, backward T-curve, rotation; the target plane stays in the image"
+description: homography servoing in 5 steps, target kept in view
+source: 000_591438af36df7527.txt, "Homography-based control with field of view constraints" (5 steps)
+runtime_s: 10
 seed: 0
 sim: {dt: 0.05, steps: 1000, executor: inprocess}
 world:
@@ -20,6 +22,7 @@ agents:
     init: {poses: [[0.70, 1.93, -0.55], [0.70, -1.93, 0.55], [0.75, -2.68, 0.75]]}
     goal: {pose: [0, 0, 0]}
 metrics: [servo_b_position_error, servo_b_heading_error, fov_violations, fov_min_margin, servo_b_step, servo_b_time_to_converge]
+goal: {fov_violations: max == 0, servo_b_heading_error: <= 1 deg, servo_b_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 200}
 # as a PettingZoo env (swarm.env)
 env: {reward: servo_b_position_error, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: servo_homography
-description: homography (H) visual servoing of a unicycle to (0, 0, 0 deg) by tracking h13, h33 to H = I, heading fixed through g_t
+description: a robot drives to its goal image by a homography
+source: 000_591438af36df7527.txt, "Nonholonomic Visual Servoing - H based"
+runtime_s: 2
 seed: 0
 sim: {dt: 0.1, steps: 400, executor: inprocess}
 world:
@@ -22,6 +24,7 @@ agents:
       poses: [[-4.0, 1.5, -0.2]]
     goal: {pose: [0, 0, 0]}
 metrics: [servo_position_error, servo_heading_error, servo_converged_time, servo_switches, servo_last_switch]
+goal: {servo_heading_error: <= 1 deg, servo_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 100}
 # as a PettingZoo env (swarm.env)
 env: {reward: servo_position_error, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: stereo_follow_sine
-description: stereo leader/follower (003), sinusoidal leader (200 mm/s, +5 deg/s to 200 s, -5 deg/s to 412 s); controller lyapunov|fuzzy via --set agents[1].params.controller=...
+description: a robot follows a leader on a sine by stereo vision
+source: 003_15bc755234cb4f6e.txt, sinusoidal leader trajectory (Lyapunov law; fuzzy by --set)
+runtime_s: 210
 # Source 003_15bc755234cb4f6e.txt, Tables 1 and 3 (sinusoidal trajectory of Table 1). The paper is in mm and deg; everything here is SI:
 # v_T = 200 mm/s = 0.2 m/s, w_T = +5 deg/s = 0.08727 rad/s for 0 < t < 200 s and -5 deg/s for
 # 200 s < t < 412 s (the leader stops after), d_d = 500 mm = 0.5 m,
@@ -51,6 +53,7 @@ agents:
     params: {controller: lyapunov, d_d: 0.5, k_ev: 0.36, lambda_ev: 5.0, k_ew: 0.17453293, lambda_ew: 5.72957795}
     init: {poses: [[0.0, 0.0, 0.0]]}
 metrics: [stereo_follow_distance, stereo_follow_distance_error, stereo_follow_angle, stereo_follow_estimate_error]
+goal: {stereo_follow_distance_error: ['>= -0.01 m', <= 0.01 m]}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {learners: [follower], reward: stereo_follow_distance_error, reward_scale: -1.0}

@@ -1,5 +1,7 @@
 name: uav_adaptive_tracking
-description: quadrotor tracks a prerecorded image sequence (circle r=1 at height 5) above 5 target points, estimating the depth rho=1/3 (seed 001)
+description: a quadrotor tracks an image sequence, learning its depth
+source: 001_36124d192e7166e5.txt, section V (circle r = 1 at height 5, adaptive rho and b)
+runtime_s: 50
 seed: 0
 sim: {dt: 0.01, steps: 10000, substeps: 1, executor: inprocess}
 world:
@@ -48,6 +50,7 @@ agents:
       - [0.500000, -0.866025, 5.0, 0.0]
       - [0.866025, -0.500000, 5.0, 0.0]
 metrics: [uav_tracking_error, uav_rho_rel_error, uav_b_rel_error]
+goal: {uav_b_rel_error: <= 0.02, uav_rho_rel_error: <= 0.02, uav_tracking_error: <= 0.05 m}   # success, checked after the run (swarm.verdict)
 record: {every: 5, flush_every: 200}
 # as a PettingZoo env (swarm.env)
 env: {reward: uav_tracking_error, reward_scale: -1.0}

@@ -36,13 +36,33 @@ def _load(args: argparse.Namespace):
     return config.load(args.scenario or DEFAULT_SCENARIO, _overrides(args))
 
 
+CATEGORIES = {"agents.servo": "single-robot visual servoing", "agents.multi": "multi-robot, over the network"}
+
+
+def scenario_category(sc) -> str:
+    """What a scenario shows, from where its behaviours live (agents/servo, agents/multi)."""
+    from swarm.registry import behaviour
+
+    homes = {".".join(behaviour(n).__module__.split(".")[:2]) for g in sc.agents for n in g.layers()}
+    if "agents.multi" in homes:
+        return CATEGORIES["agents.multi"]
+    return CATEGORIES.get(next(iter(homes), ""), "other")
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from swarm import config
     from swarm.registry import scenario_files
 
+    by_category: dict[str, list[str]] = {}
     for name, path in sorted(scenario_files().items()):
-        raw = config.read_yaml(path) or {}
-        print(f"{name:28s} {raw.get('description', '')}")
+        sc = config.load(str(path))
+        flag = "*" if name == DEFAULT_SCENARIO else " "
+        took = f"~{sc.runtime_s:.0f} s" if sc.runtime_s is not None else ""
+        by_category.setdefault(scenario_category(sc), []).append(f" {flag} {name:24s} {took:>6s}  {sc.description}")
+    for category in sorted(by_category, key=lambda c: list(CATEGORIES.values()).index(c) if c in CATEGORIES.values() else 9):
+        print(f"{category}:")
+        print("\n".join(by_category[category]))
+    print(f"(* the flagship, what `swarm run` runs; times: a typical `swarm run NAME` on 2 cores)")
     return 0
 
 
@@ -54,21 +74,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _summary_table(summary: dict, units: dict[str, str]) -> str:
-    if not summary:
-        return "(no metrics)"
-    rows = [("metric", "final", "mean", "min", "max")]
-    for name, s in summary.items():
-        u = f" [{units.get(name)}]" if units.get(name) else ""
-        rows.append((name + u, *(f"{s[k]:.4g}" for k in ("final", "mean", "min", "max"))))
-    w = [max(len(r[i]) for r in rows) for i in range(5)]
-    lines = ["  ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r)) for r in rows]
-    lines.insert(1, "  ".join("-" * x for x in w))
-    return "\n".join(lines)
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm.metrics import METRICS
+    from swarm.report import plural, summary_table
     from swarm.runtime.runlog import RunFolderError, RunLog, claim_run_folder, new_run_folder
     from swarm.runtime.executors import AgentStartError
     from swarm.runtime.tick import AgentFailed, Simulation
@@ -131,9 +139,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     units = {k: m.unit for k, m in METRICS.items()}
     if code != 130:
-        print(f"{sc.name}: {log.steps} steps, {len(sim.ids)} agents, {elapsed:.2f} s ({log.steps / max(elapsed, 1e-9):.0f} steps/s), executor {sc.sim.executor}")
-        print(_summary_table(log.summary(), units))
+        rate = log.steps / max(elapsed, 1e-9)
+        print(f"{sc.name}: {plural(log.steps, 'step')}, {plural(len(sim.ids), 'agent')}, {elapsed:.2f} s "
+              f"({rate:.3g} steps per second), executor {sc.sim.executor}")
+        print(summary_table(log.summary(), units))
+        verdict = log.verdict()
+        print(verdict.line())
         print(f"run log: {out}")
+        if code == 0 and args.require_goal and not verdict.met:
+            code = 3
     return code
 
 
@@ -171,21 +185,28 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarm", description="Vision-based multi-robot simulation")
-    sub = p.add_subparsers(dest="cmd", required=True)
+    p = argparse.ArgumentParser(prog="swarm", description="Simulate teams of camera-equipped robots that control "
+                                "themselves from vision over a range-limited switching network.",
+                                epilog="`swarm list` shows the scenarios; `swarm run` runs the flagship.")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = p.add_subparsers(dest="cmd", metavar="COMMAND")
 
     def scenario_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("scenario", nargs="?", help=f"scenario name or YAML file (default {DEFAULT_SCENARIO})")
-        sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. comms.range=2.5")
-        sp.add_argument("--steps", type=int)
-        sp.add_argument("--seed", type=int)
-        sp.add_argument("--executor", choices=["inprocess", "processes", "ray"])
+        sp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                        help="override a field (repeatable), e.g. comms.range=2.5 or agents[0].params.K=0.5")
+        sp.add_argument("--steps", type=int, metavar="N", help="number of ticks (sim.steps)")
+        sp.add_argument("--seed", type=int, metavar="N", help="the scenario's seed: same seed, same trajectories")
+        sp.add_argument("--executor", choices=["inprocess", "processes", "ray"],
+                        help="where the agents run: in this process, one OS process each, or Ray actors (sim.executor)")
 
     r = sub.add_parser("run", help="run a scenario")
     scenario_args(r)
     r.add_argument("--out", help="run folder (default: a new runs/<name>-<time>); refused if it holds a run")
     r.add_argument("--overwrite", action="store_true", help="with --out: replace the run already in that folder")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--require-goal", action="store_true",
+                   help="exit with code 3 when the scenario's goal is not met (default: exit 0 either way)")
     r.add_argument("--view", action="store_true", help="serve the live 3D view in the browser")
     r.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
     r.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
@@ -200,28 +221,41 @@ def parser() -> argparse.ArgumentParser:
     v.set_defaults(fn=cmd_validate)
 
     pl = sub.add_parser("plot", help="write PNG figures of a run")
-    pl.add_argument("run")
+    pl.add_argument("run", help="a run folder (runs/<name>-<time>)")
     pl.add_argument("--out", help="folder for the PNGs (default RUN/plots)")
     pl.set_defaults(fn=cmd_plot)
 
-    rp = sub.add_parser("replay", help="replay a run log")
-    rp.add_argument("run")
-    rp.add_argument("--view", action="store_true")
-    rp.add_argument("--host", default="127.0.0.1")
-    rp.add_argument("--port", type=int, default=8080)
+    rp = sub.add_parser("replay", help="replay a run log: a table of poses, or the 3D view with a time slider")
+    rp.add_argument("run", help="a run folder (runs/<name>-<time>)")
+    rp.add_argument("--view", action="store_true", help="serve the 3D view in the browser with a time slider")
+    rp.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
+    rp.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     rp.set_defaults(fn=cmd_replay)
 
     b = sub.add_parser("bench", help="run the benchmarks (ratios against baselines in the same run)")
-    b.add_argument("names", nargs="*")
+    b.add_argument("names", nargs="*", help="benchmarks to run (default: all but ray_scaling)")
     b.add_argument("--quick", action="store_true", help="fewer repetitions")
     b.set_defaults(fn=cmd_bench)
     return p
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("swarm-vision")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def main(argv: list[str] | None = None) -> int:
     from swarm.config import ConfigError
 
-    args = parser().parse_args(argv)
+    p = parser()
+    args = p.parse_args(argv)
+    if args.cmd is None:
+        p.print_help()
+        return 0
     if getattr(args, "address", None):
         import os
 

@@ -4,6 +4,8 @@ A scenario file (YAML, read with ``yaml.safe_load``; no code is ever evaluated):
 
     name: heading_consensus          # equals the file name
     description: one line for `swarm list`
+    source: 000_591438af36df7527.txt, "Multi robot control based on epipoles"   # what it reproduces
+    runtime_s: 4                     # typical wall time on 2 cores, for `swarm list`
     seed: 0
     sim: {dt: 0.1, steps: 300, substeps: 1, executor: inprocess, on_agent_failure: stop}
     world: {landmarks: [{kind: box, count: 100}], descriptor_dim: 32, planes: [], bounds: [-5, 5, -5, 5]}
@@ -20,6 +22,7 @@ A scenario file (YAML, read with ``yaml.safe_load``; no code is ever evaluated):
                                      # goal images show groups with `poses` at their goals;
                                      # reference: [...] adds one reference image apart from them
     metrics: [heading_spread, connectivity]
+    goal: {heading_spread: "<= 1 deg"}   # success, as conditions on the metrics (swarm.verdict)
     record: {every: 1, flush_every: 50}
     view: {}
     env: {reward: heading_spread, reward_scale: -1, max_neighbours: 8}   # PettingZoo (swarm.env)
@@ -32,6 +35,7 @@ own model, so each new model brings its own schema.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from pathlib import Path
@@ -180,12 +184,15 @@ class EnvOptions(Strict):
 class Scenario(Strict):
     name: Name
     agents: list[AgentGroup]
-    description: str = ""
+    description: str = ""          # one line for `swarm list`, for a newcomer
+    source: str = ""               # the source document and section the scenario reproduces
+    runtime_s: Positive | None = None  # typical wall time of `swarm run NAME` on 2 cores (s), for `swarm list`
     seed: NonNegInt = 0
     sim: Sim = msgspec.field(default_factory=Sim)
     world: WorldCfg = msgspec.field(default_factory=WorldCfg)
     comms: Comms = msgspec.field(default_factory=Comms)
     metrics: list[str] = []
+    goal: dict[str, str | float | list[str | float]] = {}
     record: RecordOptions = msgspec.field(default_factory=RecordOptions)
     view: dict[str, Any] = {}
     env: EnvOptions = msgspec.field(default_factory=EnvOptions)
@@ -224,14 +231,45 @@ def _parse_path(s: str) -> list[str | int]:
     return parts
 
 
-def _explain(err: msgspec.ValidationError, raw: Any, prefix: list[str | int]) -> ConfigError:
+def did_you_mean(word: str, known: Any) -> str:
+    """ "; did you mean 'x'?" for the closest of ``known``, or "" when none is close."""
+    close = difflib.get_close_matches(str(word), [str(k) for k in known], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _fields_at(typ: Any, parts: list[str | int]) -> list[str]:
+    """The field names of the struct found at ``parts`` below ``typ`` (for "did you mean")."""
+    info = msgspec.inspect.type_info(typ)
+
+    def struct_in(t: Any) -> Any:
+        if isinstance(t, msgspec.inspect.UnionType):
+            return next((s for s in map(struct_in, t.types) if s is not None), None)
+        return t if isinstance(t, msgspec.inspect.StructType) else None
+
+    for p in parts:
+        if isinstance(info, msgspec.inspect.UnionType):
+            info = struct_in(info) or info
+        if isinstance(info, msgspec.inspect.StructType) and isinstance(p, str):
+            info = next((f.type for f in info.fields if f.encode_name == p), None)
+        elif isinstance(info, (msgspec.inspect.ListType, msgspec.inspect.TupleType)) and isinstance(p, int):
+            info = getattr(info, "item_type", None)
+        elif isinstance(info, msgspec.inspect.DictType):
+            info = info.value_type
+        else:
+            return []
+    info = struct_in(info)
+    return [f.encode_name for f in info.fields] if info is not None else []
+
+
+def _explain(err: msgspec.ValidationError, raw: Any, prefix: list[str | int], typ: Any = None) -> ConfigError:
     text = str(err)
     m = re.match(r"^(.*?)(?: - at `(\$[^`]*)`)?$", text, re.S)
     msg, at = (m.group(1), m.group(2)) if m else (text, None)
     parts = _parse_path(at) if at else []
     m2 = re.match(r"Object contains unknown field `([^`]+)`", msg)
     if m2:
-        return ConfigError(f"{_fmt_path(prefix + parts + [m2.group(1)])}: unknown key (check the spelling)")
+        hint = did_you_mean(m2.group(1), _fields_at(typ, parts)) if typ is not None else ""
+        return ConfigError(f"{_fmt_path(prefix + parts + [m2.group(1)])}: unknown key (check the spelling){hint}")
     m3 = re.match(r"Object missing required field `([^`]+)`", msg)
     if m3:
         return ConfigError(f"{_fmt_path(prefix + parts + [m3.group(1)])}: missing required key")
@@ -253,7 +291,7 @@ def convert(raw: Any, typ: type, prefix: list[str | int] | None = None) -> Any:
     try:
         return msgspec.convert(raw, typ)
     except msgspec.ValidationError as e:
-        raise _explain(e, raw, prefix or []) from None
+        raise _explain(e, raw, prefix or [], typ) from None
     except (ValueError, TypeError) as e:  # raised by a struct's __post_init__
         raise ConfigError(f"{_fmt_path(prefix or []) or 'scenario'}: {e}") from None
 
@@ -289,7 +327,8 @@ def resolve_path(name_or_path: str) -> Path:
         return p
     files = scenario_files()
     if name_or_path not in files:
-        raise ConfigError(f"unknown scenario {name_or_path!r}; `swarm list` shows the {len(files)} known ones")
+        raise ConfigError(f"unknown scenario {name_or_path!r}{did_you_mean(name_or_path, files)} "
+                          f"(`swarm list` shows the {len(files)} known ones)")
     return files[name_or_path]
 
 
@@ -414,6 +453,7 @@ def validate(raw: dict) -> Scenario:
     for mi, m in enumerate(sc.metrics):
         if m not in METRICS:
             raise ConfigError(f"metrics[{mi}]: expected one of {sorted(METRICS)}, got {m!r}")
+    goal_conditions(sc)
     from swarm.viz.scene3d import view_options
 
     view_options(sc.view, sc.world.bounds)
@@ -424,6 +464,17 @@ def validate(raw: dict) -> Scenario:
     return sc
 
 
+def goal_conditions(sc: Scenario) -> list:
+    """The scenario's goal as conditions on its metrics (swarm.verdict); ConfigError naming the key."""
+    from swarm.metrics import METRICS
+    from swarm.verdict import conditions
+
+    try:
+        return conditions(sc.goal, sc.metrics, {k: m.unit for k, m in METRICS.items()})
+    except ValueError as e:
+        raise ConfigError(f"goal.{e}") from None
+
+
 def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int]) -> dict[str, Any]:
     """The group's validated params: the behaviour's, or for a list of layers {layer: params}."""
     names = g.behaviour if isinstance(g.behaviour, list) else [g.behaviour]
@@ -432,7 +483,8 @@ def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int])
     for li, n in enumerate(names):
         if n not in known:
             where = at + ["behaviour"] + ([li] if isinstance(g.behaviour, list) else [])
-            raise ConfigError(f"{_fmt_path(where)}: expected one of {sorted(known)}, got {n!r}")
+            hint = did_you_mean(n, known) or f" (known: {', '.join(sorted(known))})"
+            raise ConfigError(f"{_fmt_path(where)}: expected a behaviour name, got {n!r}{hint}")
     if not isinstance(g.behaviour, list):
         return msgspec.to_builtins(convert(g.params, known[g.behaviour].Params, at + ["params"]))
     if len(set(names)) != len(names):

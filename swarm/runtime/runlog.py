@@ -230,11 +230,18 @@ class RunLog:
             out[name] = {"final": float(s[-1]), "mean": stats[0], "min": stats[1], "max": stats[2]}
         return out
 
+    def verdict(self):
+        """The run against its scenario's goal (swarm.verdict), from the metrics so far."""
+        from swarm.config import goal_conditions
+        from swarm.verdict import judge
+
+        return judge(goal_conditions(self.sc), self.summary())
+
     def close(self, status: str) -> None:
         if getattr(self, "events", None) is None:
             return
         self.flush()
-        summary = {"status": status, "steps": self.steps, "metrics": self.summary()}
+        summary = {"status": status, "steps": self.steps, "metrics": self.summary(), "goal": self.verdict().to_json()}
         self._write_text("summary.json", json.dumps(summary, indent=1))
         self.events.close()
         self.events = None

@@ -217,15 +217,21 @@ class Replayer:
 
 def summary_text(folder: str | Path) -> str:
     """What ``swarm replay RUN`` prints without ``--view``: the log's extent and final poses."""
+    from swarm.metrics import METRICS
+    from swarm.report import plural, pose_table, summary_table
+
     run = load_run(folder)
     k = run.arrays.get("k", np.zeros(0))
-    lines = [f"{run.meta['name']}: {len(k)} rows, steps {int(k[0]) + 1 if len(k) else 0}..{int(k[-1]) + 1 if len(k) else 0}, "
-             f"{len(run.meta['ids'])} agents, status {(run.summary or {}).get('status', 'unfinished')}"]
+    t = run.arrays.get("t", np.zeros(0))
+    status = (run.summary or {}).get("status", "unfinished")
+    lines = [f"{run.meta['name']}: {plural(len(k), 'row')}, steps {int(k[0]) + 1 if len(k) else 0}..{int(k[-1]) + 1 if len(k) else 0}, "
+             f"{plural(len(run.meta['ids']), 'agent')}, status {status}"]
     if len(k):
-        for g in run.meta["groups"]:
-            s = run.states(g["name"])[-1]
-            for j in range(g["count"]):
-                lines.append(f"  {g['name']}_{j}: " + " ".join(f"{x:.3f}" for x in s[j][:min(4, s.shape[-1])]))
+        lines.append(f"\nposes at the last step (t = {float(t[-1]):.2f} s):")
+        lines.append(pose_table(run.meta, {g["name"]: run.states(g["name"])[-1] for g in run.meta["groups"]}))
+    if run.summary and run.summary.get("metrics"):
+        lines.append("")
+        lines.append(summary_table(run.summary["metrics"], {n: m.unit for n, m in METRICS.items()}))
     lines.append("(add --view to watch it in the browser)")
     return "\n".join(lines)
 

@@ -29,7 +29,17 @@ def write(tmp_path: Path, raw: dict, name="s.yaml") -> str:
     (["agents", 0, "body", "kind"], "car", "agents[0].body.kind: expected one of"),
     (["agents", 0, "sensors", "compass", "noise"], "x", "agents[0].sensors.compass.noise: expected a number, got 'x'"),
     (["comms", "loss"], 1.5, "comms.loss: expected a number <= 1"),
-    (["agents", 0, "behaviour"], "nope", "agents[0].behaviour: expected one of"),
+    (["agents", 0, "behaviour"], "nope", "agents[0].behaviour: expected a behaviour name, got 'nope' (known: data_association, "),
+    (["agents", 0, "behaviour"], "heading_consensu", "agents[0].behaviour: expected a behaviour name, got 'heading_consensu'; "
+                                                     "did you mean 'heading_consensus'?"),
+    (["sim", "stpes"], 3, "sim.stpes: unknown key (check the spelling); did you mean 'steps'?"),
+    (["agents", 0, "sensors", "compass", "nois"], 3, "agents[0].sensors.compass.nois: unknown key (check the spelling); "
+                                                     "did you mean 'noise'?"),
+    (["agents", 0, "init", "random", "lo"], [0, 0, 0], "agents[0].init.random.lo: unknown key (check the spelling); "
+                                                       "did you mean 'low'?"),
+    (["goal"], {"heading_spread": "< one"}, "goal.heading_spread: expected a condition like \"<= 1 deg\""),
+    (["goal"], {"heading_spread": "<= 1 m"}, "goal.heading_spread: the unit of heading_spread is deg, got 'm'"),
+    (["goal"], {"edges": "<= 1"}, "goal.edges: not one of the scenario's metrics (heading_spread, connectivity)"),
 ])
 def test_errors_name_the_field_and_what_was_expected(tiny_raw, path, value, expect):
     config.apply_override(tiny_raw, path, value)
@@ -91,7 +101,7 @@ def test_cli_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, tiny_ra
 def test_cli_list_and_validate(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert any(line.startswith("heading_consensus ") for line in out.splitlines())
+    assert any(line.split()[:1] == ["heading_consensus"] for line in out.splitlines())
     assert main(["validate", "heading_consensus", "--steps", "7"]) == 0
     assert yaml.safe_load(capsys.readouterr().out)["sim"]["steps"] == 7
 
