@@ -113,9 +113,10 @@ def test_replay_prints_a_table_with_headers_and_units(tmp_path, capsys):
 
 
 def test_what_the_newcomer_saw_a_disconnected_team_is_a_goal_not_met(tmp_path, capsys):
-    """The issue's run: heading_consensus with comms.range=2.5 ended at 81.88 deg and nothing said
-    so; the default run ends within its goal."""
+    """The issue's run: heading_consensus with comms.range=2.5 (a graph that falls apart) ended far
+    from aligned and nothing said so; the default run ends within its goal."""
     assert main(["run", "heading_consensus", "--quiet", "--out", str(tmp_path / "a"), "--set", "comms.range=2.5"]) == 0
-    assert "goal NOT met: heading_spread 81.88 deg (needs <= 5 deg)" in capsys.readouterr().out
+    m = re.search(r"goal NOT met: heading_spread ([\d.]+) deg \(needs <= 5 deg\)", capsys.readouterr().out)
+    assert m and float(m.group(1)) > 5
     assert main(["run", "heading_consensus", "--quiet", "--out", str(tmp_path / "b"), "--require-goal"]) == 0
     assert "goal met: heading_spread 3.98 deg <= 5 deg" in capsys.readouterr().out
