@@ -8,6 +8,7 @@ run folder keeps everything up to it; Ctrl-C exits with 130 and leaves the run l
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -75,6 +76,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from swarm.config import ConfigError
     from swarm.metrics import METRICS
     from swarm.report import plural, summary_table
     from swarm.runtime.runlog import RunFolderError, RunLog, claim_run_folder, new_run_folder
@@ -121,7 +123,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if viewer is not None:
             print(f"live view: {viewer.url}", flush=True)
         sim.run(progress=(lambda k: bar.update(1)) if bar else None)
-    except AgentStartError as e:
+    except (AgentStartError, ConfigError) as e:  # the scenario cannot start (an agent's reset, the placement)
         sim.close("agent_failed")
         if not args.out and not any(out.iterdir()):
             out.rmdir()  # the default folder made for a run that never started
@@ -184,12 +186,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, with a usage mistake reported in one line (and the hint where help is)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        from swarm.yaml_input import one_line
+
+        self.exit(2, f"swarm: error: {one_line(message)} (see `{self.prog} --help`)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarm", description="Simulate teams of camera-equipped robots that control "
+    p = OneLineParser(prog="swarm", description="Simulate teams of camera-equipped robots that control "
                                 "themselves from vision over a range-limited switching network.",
                                 epilog="`swarm list` shows the scenarios; `swarm run` runs the flagship.")
     p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    sub = p.add_subparsers(dest="cmd", metavar="COMMAND")
+    sub = p.add_subparsers(dest="cmd", metavar="COMMAND", parser_class=OneLineParser)
 
     def scenario_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("scenario", nargs="?", help=f"scenario name or YAML file (default {DEFAULT_SCENARIO})")
@@ -250,6 +261,7 @@ def _version() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from swarm.config import ConfigError
+    from swarm.yaml_input import one_line
 
     p = parser()
     args = p.parse_args(argv)
@@ -257,14 +269,18 @@ def main(argv: list[str] | None = None) -> int:
         p.print_help()
         return 0
     if getattr(args, "address", None):
-        import os
-
         os.environ["SWARM_RAY_ADDRESS"] = args.address
     try:
         return args.fn(args)
     except (ConfigError, UserError) as e:
-        print(f"swarm: error: {e}", file=sys.stderr)
+        print(f"swarm: error: {one_line(str(e))}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`swarm list | head`): stop quietly
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 0
 
 
 if __name__ == "__main__":

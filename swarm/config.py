@@ -45,6 +45,7 @@ import msgspec
 import yaml
 
 from swarm.world.landmarks import LandmarkSet
+from swarm.yaml_input import InputError, load_yaml_text, non_finite, read_yaml_file, short
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
@@ -52,6 +53,10 @@ Prob = Annotated[float, msgspec.Meta(ge=0, le=1)]
 PosInt = Annotated[int, msgspec.Meta(gt=0)]
 NonNegInt = Annotated[int, msgspec.Meta(ge=0)]
 Name = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+
+# Limits on what one scenario may ask for (each named in its error message).
+MAX_AGENTS = 100_000           # robots in all groups together
+MAX_LANDMARK_FLOATS = 64_000_000  # landmarks x descriptor_dim (256 MB of float32 descriptors)
 
 
 class ConfigError(ValueError):
@@ -74,7 +79,7 @@ class Sim(Strict):
 
 class WorldCfg(Strict):
     landmarks: list[LandmarkSet] = []
-    descriptor_dim: PosInt = 32
+    descriptor_dim: Annotated[int, msgspec.Meta(gt=0, le=1024)] = 32
     planes: list[dict[str, Any]] = []
     bounds: tuple[float, float, float, float] = (-5.0, 5.0, -5.0, 5.0)
 
@@ -89,6 +94,10 @@ class RandomInit(Strict):
     low: list[float]
     high: list[float]
     min_separation: NonNeg = 0.0
+
+    def __post_init__(self) -> None:
+        if any(lo > hi for lo, hi in zip(self.low, self.high)):
+            raise ValueError(f"low must not exceed high, got low {self.low} and high {self.high}")
 
 
 class Init(Strict):
@@ -140,7 +149,7 @@ class Goal(Strict):
 class AgentGroup(Strict):
     group: Name
     behaviour: str | list[str]   # a list composes layers on each robot (agents.compose)
-    count: PosInt = 1
+    count: Annotated[int, msgspec.Meta(gt=0, le=MAX_AGENTS)] = 1
     body: dict[str, Any] = msgspec.field(default_factory=lambda: {"kind": "unicycle"})
     sensors: dict[str, dict[str, Any]] = {}
     params: dict[str, Any] = {}
@@ -220,6 +229,8 @@ def _lookup(raw: Any, path: list[str | int]) -> Any:
 def _fmt_path(parts: list[str | int]) -> str:
     out = ""
     for p in parts:
+        if isinstance(p, str) and len(p) > 40:
+            p = p[:37] + "..."  # a user's 100 kB key is not echoed whole
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
     return out
 
@@ -283,7 +294,7 @@ def _explain(err: msgspec.ValidationError, raw: Any, prefix: list[str | int], ty
         msg = msg.replace(k, v)
     msg = msg[0].lower() + msg[1:] if msg else msg
     where = _fmt_path(prefix + parts) or "scenario"
-    return ConfigError(f"{where}: {msg}, got {value!r}")
+    return ConfigError(f"{where}: {msg}, got {short(value)}")
 
 
 def convert(raw: Any, typ: type, prefix: list[str | int] | None = None) -> Any:
@@ -301,19 +312,13 @@ def convert(raw: Any, typ: type, prefix: list[str | int] | None = None) -> Any:
 
 
 def read_yaml(path: Path) -> Any:
-    """``yaml.safe_load`` a file; a syntax error names the file, line and column."""
+    """Read a scenario file safely (swarm.yaml_input: a regular UTF-8 file within the size,
+    nesting and alias limits, safe YAML without duplicate keys); errors name the file, line and
+    column."""
     try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
-        raise ConfigError(f"{where}: invalid YAML: {e.problem or e.context}") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: invalid YAML: {e}") from None
+        return read_yaml_file(path)
+    except InputError as e:
+        raise ConfigError(str(e)) from None
 
 
 def resolve_path(name_or_path: str) -> Path:
@@ -327,7 +332,7 @@ def resolve_path(name_or_path: str) -> Path:
         return p
     files = scenario_files()
     if name_or_path not in files:
-        raise ConfigError(f"unknown scenario {name_or_path!r}{did_you_mean(name_or_path, files)} "
+        raise ConfigError(f"unknown scenario {short(name_or_path)}{did_you_mean(name_or_path, files)} "
                           f"(`swarm list` shows the {len(files)} known ones)")
     return files[name_or_path]
 
@@ -335,21 +340,25 @@ def resolve_path(name_or_path: str) -> Path:
 def parse_override(text: str) -> tuple[list[str | int], Any]:
     """``key.sub[0].x=value`` -> (path, value); the value is read as YAML (numbers, lists, ...)."""
     if "=" not in text:
-        raise ConfigError(f"--set {text!r}: expected key=value")
+        raise ConfigError(f"--set {short(text)}: expected key=value")
     key, value = text.split("=", 1)
     path = _parse_path(key.strip())
     if not path:
-        raise ConfigError(f"--set {text!r}: empty key")
+        raise ConfigError(f"--set {short(text)}: empty key")
+    if not value.strip():
+        return path, ""
     try:
-        val = yaml.safe_load(value) if value.strip() else ""
-    except yaml.YAMLError:
-        val = value
-    if isinstance(val, str):
-        try:
-            val = float(val)  # YAML 1.1 reads 1e-9 (no dot) as a string
-        except ValueError:
-            pass
+        val = load_yaml_text(value, f"--set {key.strip()}")
+    except InputError as e:
+        if "invalid YAML" not in str(e):
+            raise ConfigError(str(e)) from None
+        val = value  # not YAML: the text itself
+    if isinstance(val, str) and _YAML11_FLOAT.match(value.strip()):
+        val = float(val)  # YAML 1.1 reads 1e-9 (no dot) as a string; a quoted "1e-9" stays a string
     return path, val
+
+
+_YAML11_FLOAT = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 
 
 def apply_override(raw: dict, path: list[str | int], value: Any) -> None:
@@ -395,7 +404,17 @@ def validate(raw: dict) -> Scenario:
     from swarm.world.bodies import BODIES
 
     plugin_modules()
+    bad = non_finite(raw)
+    if bad is not None:
+        raise ConfigError(f"{_fmt_path(_parse_path(bad[0])) or 'scenario'}: expected a finite number, got {bad[1]}")
     sc: Scenario = convert(raw, Scenario)
+    total = sum(g.count for g in sc.agents)
+    if total > MAX_AGENTS:
+        raise ConfigError(f"agents: {total:,} robots in all; at most {MAX_AGENTS:,}")
+    floats = sum(b.count if b.kind != "points" else len(b.points) for b in sc.world.landmarks) * sc.world.descriptor_dim
+    if floats > MAX_LANDMARK_FLOATS:
+        raise ConfigError(f"world.landmarks: {floats:,} descriptor values (landmarks x descriptor_dim); "
+                          f"at most {MAX_LANDMARK_FLOATS:,}")
     for pi, plane in enumerate(sc.world.planes):
         sc.world.planes[pi] = msgspec.to_builtins(convert(plane, PlaneSpec, ["world", "planes", pi]))
     if not sc.agents:
@@ -405,19 +424,19 @@ def validate(raw: dict) -> Scenario:
     for gi, g in enumerate(sc.agents):
         at: list[str | int] = ["agents", gi]
         if g.group in seen:
-            raise ConfigError(f"{_fmt_path(at + ['group'])}: group name {g.group!r} is used twice")
+            raise ConfigError(f"{_fmt_path(at + ['group'])}: group name {short(g.group)} is used twice")
         seen.add(g.group)
         kind = g.body.get("kind")
         if kind not in BODIES:
-            raise ConfigError(f"{_fmt_path(at + ['body', 'kind'])}: expected one of {sorted(BODIES)}, got {kind!r}")
+            raise ConfigError(f"{_fmt_path(at + ['body', 'kind'])}: expected one of {sorted(BODIES)}, got {short(kind)}")
         body_params = {k: v for k, v in g.body.items() if k != "kind"}
         g.body = {"kind": kind, **msgspec.to_builtins(convert(body_params, BODIES[kind].Params, at + ["body"]))}
         for sname, sraw in g.sensors.items():
             if not isinstance(sraw, dict):
-                raise ConfigError(f"{_fmt_path(at + ['sensors', sname])}: expected a mapping, got {sraw!r}")
+                raise ConfigError(f"{_fmt_path(at + ['sensors', sname])}: expected a mapping, got {short(sraw)}")
             skind = sraw.get("kind", sname)
             if skind not in SENSORS:
-                raise ConfigError(f"{_fmt_path(at + ['sensors', sname, 'kind'])}: expected one of {sorted(SENSORS)}, got {skind!r}")
+                raise ConfigError(f"{_fmt_path(at + ['sensors', sname, 'kind'])}: expected one of {sorted(SENSORS)}, got {short(skind)}")
             g.sensors[sname] = msgspec.to_builtins(convert({**sraw, "kind": skind}, SENSORS[skind].Params, at + ["sensors", sname]))
             missing = SENSORS[skind].scenario_error(g.sensors[sname], sc.world)
             if missing is not None:
@@ -452,13 +471,13 @@ def validate(raw: dict) -> Scenario:
 
     for mi, m in enumerate(sc.metrics):
         if m not in METRICS:
-            raise ConfigError(f"metrics[{mi}]: expected one of {sorted(METRICS)}, got {m!r}")
+            raise ConfigError(f"metrics[{mi}]: expected one of {sorted(METRICS)}, got {short(m)}")
     goal_conditions(sc)
     from swarm.viz.scene3d import view_options
 
     view_options(sc.view, sc.world.bounds)
     if sc.env.reward is not None and sc.env.reward not in METRICS:
-        raise ConfigError(f"env.reward: expected a metric name, one of {sorted(METRICS)}, got {sc.env.reward!r}")
+        raise ConfigError(f"env.reward: expected a metric name, one of {sorted(METRICS)}, got {short(sc.env.reward)}")
     if not math.isfinite(sc.sim.dt * sc.sim.steps):
         raise ConfigError("sim: dt * steps must be finite")
     return sc
@@ -484,7 +503,7 @@ def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int])
         if n not in known:
             where = at + ["behaviour"] + ([li] if isinstance(g.behaviour, list) else [])
             hint = did_you_mean(n, known) or f" (known: {', '.join(sorted(known))})"
-            raise ConfigError(f"{_fmt_path(where)}: expected a behaviour name, got {n!r}{hint}")
+            raise ConfigError(f"{_fmt_path(where)}: expected a behaviour name, got {short(n)}{hint}")
     if not isinstance(g.behaviour, list):
         return msgspec.to_builtins(convert(g.params, known[g.behaviour].Params, at + ["params"]))
     if len(set(names)) != len(names):
@@ -496,7 +515,7 @@ def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int])
     for n in names:
         raw = g.params.get(n, {})
         if not isinstance(raw, dict):
-            raise ConfigError(f"{_fmt_path(at + ['params', n])}: expected a mapping of {n}'s params, got {raw!r}")
+            raise ConfigError(f"{_fmt_path(at + ['params', n])}: expected a mapping of {n}'s params, got {short(raw)}")
         out[n] = msgspec.to_builtins(convert(raw, known[n].Params, at + ["params", n]))
     return out
 

@@ -22,6 +22,12 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+def _short(v: Any) -> str:
+    from swarm.yaml_input import short
+
+    return short(v)
+
+
 _OPS = {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt, "==": operator.eq}
 _PATTERN = re.compile(r"^\s*(final|mean|min|max)?\s*(<=|>=|==|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
 
@@ -51,10 +57,10 @@ def parse_condition(metric: str, text: Any, unit: str) -> Condition:
     m = _PATTERN.match(str(text)) if isinstance(text, (str, int, float)) else None
     if m is None:
         raise ValueError(f"expected a condition like \"<= 1 {unit or 'unit'}\" ([final|mean|min|max] <=|<|>=|>|== number "
-                         f"[unit]), got {text!r}")
+                         f"[unit]), got {_short(text)}")
     stat, op, value, written = m.group(1) or "final", m.group(2), float(m.group(3)), m.group(4)
     if written and written != unit:
-        raise ValueError(f"the unit of {metric} is {unit or 'none (a plain number)'}, got {written!r}")
+        raise ValueError(f"the unit of {metric} is {unit or 'none (a plain number)'}, got {_short(written)}")
     return Condition(metric, stat, op, value, unit)
 
 

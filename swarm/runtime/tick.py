@@ -32,7 +32,7 @@ import numpy as np
 from agents.base import AgentSpec, Decision
 from comms.graph import CommGraph
 from comms.router import LinkModel, LinkReport, Router
-from swarm.config import Scenario
+from swarm.config import ConfigError, Scenario
 from swarm.metrics import METRICS, MetricContext
 from swarm.registry import layer_refs
 from swarm.sensing.observe import Sensing
@@ -88,18 +88,36 @@ class AgentFailed(RuntimeError):
     """The run stopped because an agent failed (``sim.on_agent_failure: stop``)."""
 
 
+PLACEMENT_DRAWS = 1000  # draws per robot before a random placement with min_separation gives up
+
+
 def _initial_poses(g, pose_dim: int, rng: np.random.Generator) -> np.ndarray:
+    """The group's initial poses: given, or drawn uniformly in [low, high], each at least
+    ``min_separation`` (planar distance) from those drawn before it. Placed robots are kept in a
+    grid of cells of that size, so a draw is checked against the 3 x 3 cells around it: linear in
+    the number of robots, with the same accept/reject decisions as checking every robot."""
     if g.init.poses is not None:
         return np.asarray(g.init.poses, dtype=float)
     lo, hi = np.asarray(g.init.random.low), np.asarray(g.init.random.high)
     sep = g.init.random.min_separation
-    poses = []
-    for _ in range(g.count):
-        for _attempt in range(1000):
+    poses: list[np.ndarray] = []
+    cells: dict[tuple[int, int], list[np.ndarray]] = {}
+    for j in range(g.count):
+        for _attempt in range(PLACEMENT_DRAWS):
             p = lo + (hi - lo) * rng.random(pose_dim)
-            if sep <= 0 or all(np.linalg.norm(p[:2] - q[:2]) >= sep for q in poses):
+            if sep <= 0:
                 break
+            cx, cy = int(np.floor(p[0] / sep)), int(np.floor(p[1] / sep))
+            near = (q for dx in (-1, 0, 1) for dy in (-1, 0, 1) for q in cells.get((cx + dx, cy + dy), ()))
+            if all(np.linalg.norm(p[:2] - q[:2]) >= sep for q in near):
+                break
+        else:
+            raise ConfigError(f"group {g.group}: init.random cannot place robot {j} of {g.count} at least "
+                              f"min_separation = {sep:g} m from the others in {PLACEMENT_DRAWS} draws; "
+                              "widen low/high, or lower count or min_separation")
         poses.append(p)
+        if sep > 0:
+            cells.setdefault((cx, cy), []).append(p)
     return np.asarray(poses)
 
 

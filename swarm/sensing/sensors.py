@@ -85,8 +85,8 @@ class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     skew: float = 0.0
     u0: float = 320.0
     v0: float = 240.0
-    width: PosInt = 640
-    height: PosInt = 480
+    width: Annotated[int, msgspec.Meta(gt=0, le=8192)] = 640
+    height: Annotated[int, msgspec.Meta(gt=0, le=8192)] = 480
     mount: Mount = msgspec.field(default_factory=Mount)
     noise_px: NonNeg = 0.0
     quantise: bool = False
@@ -252,8 +252,8 @@ class Bearing(Sensor):
         max_range: Positive = 1e9
         desc_noise: NonNeg = 0.0
         render: bool = False
-        width: Annotated[int, msgspec.Meta(ge=64)] = 1024
-        height: Annotated[int, msgspec.Meta(ge=8)] = 192
+        width: Annotated[int, msgspec.Meta(ge=64, le=8192)] = 1024
+        height: Annotated[int, msgspec.Meta(ge=8, le=4096)] = 192
         mount_height: float = 0.5
         render_every: PosInt = 1
         image_noise: NonNeg = 0.0

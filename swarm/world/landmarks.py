@@ -24,7 +24,7 @@ class LandmarkSet(msgspec.Struct, forbid_unknown_fields=True):
     """
 
     kind: Literal["box", "walls", "plane", "points"] = "box"
-    count: Annotated[int, msgspec.Meta(ge=0)] = 100
+    count: Annotated[int, msgspec.Meta(ge=0, le=1_000_000)] = 100
     low: tuple[float, float, float] = (-5.0, -5.0, 0.0)
     high: tuple[float, float, float] = (5.0, 5.0, 2.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
