@@ -44,6 +44,7 @@ from typing import Annotated, Any, Literal
 import msgspec
 import yaml
 
+from swarm.errors import ConfigError
 from swarm.world.landmarks import LandmarkSet
 from swarm.yaml_input import InputError, load_yaml_text, non_finite, read_yaml_file, short
 
@@ -57,10 +58,6 @@ Name = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 # Limits on what one scenario may ask for (each named in its error message).
 MAX_AGENTS = 100_000           # robots in all groups together
 MAX_LANDMARK_FLOATS = 64_000_000  # landmarks x descriptor_dim (256 MB of float32 descriptors)
-
-
-class ConfigError(ValueError):
-    """A user mistake in a scenario or an override; the message is one line naming the field."""
 
 
 class Strict(msgspec.Struct, forbid_unknown_fields=True, omit_defaults=False):

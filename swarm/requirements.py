@@ -3,7 +3,7 @@
 ``check_group`` builds the records a behaviour will be handed (its sensors' and body's, from the
 validated scenario blocks) and what is known of its goal before any image is taken, then asks
 every layer of the group's behaviour for its needs, given that layer's params. An unmet need is a
-:class:`~swarm.config.ConfigError` of one line naming the group, the behaviour and what is
+:class:`~swarm.errors.ConfigError` of one line naming the group, the behaviour and what is
 missing, e.g.::
 
     agents[0] (group robot, servo_epipolar): needs camera sensor (params.camera = 'cam2'); the group's sensors: camera (pinhole)
@@ -11,14 +11,17 @@ missing, e.g.::
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import msgspec
 
 from agents.base import Behaviour
 from agents.compose import Composite
 from agents.spec import BodySpec, GoalSummary, SensorSpec, problems
-from swarm.config import AgentGroup, ConfigError
+from swarm.errors import ConfigError
+
+if TYPE_CHECKING:
+    from swarm.config import AgentGroup
 
 
 def sensor_records(g: AgentGroup) -> dict[str, SensorSpec]:

@@ -25,12 +25,14 @@ from typing import Any
 
 import yaml
 
+from swarm.errors import ConfigError
+
 MAX_FILE_BYTES = 1_000_000
 MAX_DEPTH = 64
 MAX_VALUES = 1_000_000
 
 
-class InputError(ValueError):
+class InputError(ConfigError):
     """Bad user input: the message is one line naming the file or field."""
 
 
