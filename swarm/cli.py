@@ -88,7 +88,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise UserError("--executor ray needs Ray: pip install 'swarm-vision[ray]'") from None
+            raise UserError("--executor ray needs Ray: pip install -e '.[ray]' in a checkout "
+                            "(pip install 'swarm-vision[ray]' from a wheel)") from None
     # one folder, one run: a default folder is new (unique even for runs started at once); an
     # --out folder that already holds a run is refused, never mixed into or silently replaced
     try:

@@ -57,4 +57,4 @@ def test_without_ray_the_cli_says_how_to_install(monkeypatch, capsys):
 
     monkeypatch.setattr(builtins, "__import__", no_ray)
     assert main(["run", "--executor", "ray", "--steps", "2", "--quiet"]) == 2
-    assert "pip install 'swarm-vision[ray]'" in capsys.readouterr().err
+    assert "pip install -e '.[ray]' in a checkout" in capsys.readouterr().err
