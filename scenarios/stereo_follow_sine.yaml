@@ -1,5 +1,5 @@
 name: stereo_follow_sine
-description: stereo leader/follower (003), sinusoidal leader (200 mm/s, +5 deg/s to 200 s, -5 deg/s to 412 s); controller lyapunov|fuzzy via --set agents[1].params.controller=...
+description: stereo leader/follower (003), sinusoidal leader (200 mm/s, +5 deg/s to 200 s, -5 deg/s to 412 s); controller lyapunov|fuzzy via --set agents[1].params.controller=..., variant project|paper via agents[1].params.variant=...
 # Source 003_15bc755234cb4f6e.txt, Tables 1 and 3 (sinusoidal trajectory of Table 1). The paper is in mm and deg; everything here is SI:
 # v_T = 200 mm/s = 0.2 m/s, w_T = +5 deg/s = 0.08727 rad/s for 0 < t < 200 s and -5 deg/s for
 # 200 s < t < 412 s (the leader stops after), d_d = 500 mm = 0.5 m,
@@ -48,7 +48,11 @@ agents:
         image_noise: 2.0
         blur: 0.5
     behaviour: stereo_follower
-    params: {controller: lyapunov, d_d: 0.5, k_ev: 0.36, lambda_ev: 5.0, k_ew: 0.17453293, lambda_ew: 5.72957795}
+    # variant project (default): the laws plus the leader's motion estimated by a Kalman filter on
+    # the triangulated target (feed-forward), blob-centroid centres, row check between the eyes;
+    # variant paper: eqs. 46-47 / 51-55 and section V-VI as printed (leader treated as static,
+    # Hough centres). benchmarks/bench_stereo_follow.py compares them.
+    params: {controller: lyapunov, variant: project, d_d: 0.5, k_ev: 0.36, lambda_ev: 5.0, k_ew: 0.17453293, lambda_ew: 5.72957795}
     init: {poses: [[0.0, 0.0, 0.0]]}
 metrics: [stereo_follow_distance, stereo_follow_distance_error, stereo_follow_angle, stereo_follow_estimate_error]
 record: {every: 1, flush_every: 50}

@@ -15,12 +15,15 @@ v is PS"): FLC1 has the 8 labels NS, VNS, ZE, VPS, PS, PM, PB, VPB (ordered from
 only two negative labels because the distance error is bounded below by -d_d, while a leader can
 run far ahead), FLC2 the 7 labels NB, NM, NS, ZE, PS, PM, PB.
 
-Membership sets (the paper's Fig. 28 is missing from the extracted text; this is our design,
-every number configurable through :class:`FuzzySets`): triangular sets on increasing centres
-c_1 < ... < c_n; set j rises from c_{j-1} to 1 at c_j and falls to 0 at c_{j+1}; the first and
-last sets are shoulders (membership 1 beyond their centre). Adjacent sets cross at 0.5, the
-memberships of any input sum to 1 (a Ruspini partition), and at most two rules fire. Output sets
-are singletons u_j (the "support" of eq. 55). Weighted-average defuzzification (eq. 55)
+Membership sets: the project's design, not the paper's. Its Fig. 28 (the sets of both inputs and
+outputs) is missing from the extracted text, so both variants of the follower (paper and project)
+use the sets below, and any Lyapunov/fuzzy comparison is a comparison with them
+(benchmarks/bench_stereo_follow.py). Every number is configurable through :class:`FuzzySets`.
+Triangular sets on increasing centres c_1 < ... < c_n; set j rises from c_{j-1} to 1 at c_j and
+falls to 0 at c_{j+1}; the first and last sets are shoulders (membership 1 beyond their
+centre). Adjacent sets cross at 0.5, the memberships of any input sum to 1 (a Ruspini
+partition), and at most two rules fire. Output sets are singletons u_j (the "support" of eq.
+55). Weighted-average defuzzification (eq. 55)
 
     u = sum_j mu_j(e) u_j / sum_j mu_j(e)
 
@@ -44,7 +47,10 @@ w      -30    -18    -7     0      7      18     30     (deg/s)
 Rationale: the leader drives at 200 mm/s, so FLC1 reaches 0.2 m/s at PS (12 cm of error) and
 saturates at 0.5 m/s (Pioneer-safe), with a gain of 2 /s (slightly above the Lyapunov law's
 k_ev lambda_ev = 1.8 /s) near zero; FLC2 spans the rig's half field of view (33 deg) with a
-gain of 1.4 /s near zero (the Lyapunov law's is 1 /s) and turns up to 30 deg/s.
+gain of 1.4 /s near zero (the Lyapunov law's is 1 /s) and turns up to 30 deg/s. Without the
+feed-forward (paper variant) the follower therefore trails where FLC1 gives the leader's speed,
+about 120 mm behind (eq. 46: 125 mm); the paper's "without static error" cannot hold for any
+sets with u_ZE = 0 behind a moving leader.
 """
 
 from __future__ import annotations

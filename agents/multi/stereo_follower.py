@@ -4,12 +4,12 @@ through a stereo rig, with the Lyapunov controller (eqs. 46-47) or the fuzzy one
 Perception, all from pixels, per control period (the paper's 0.3 s):
   left and right BGR images -> agents.vision.stereo_target.detect_target on each (YCbCr, Cr plane,
   binarisation, opening then closing, Canny, Hough circles; sections IV-V) -> the centre refined
-  to the centroid of the mask's connected blob that holds the Hough centre (:func:`blob_centre`)
-  -> rectified triangulation of the two centres in the frame midway between the cameras (eqs.
-  25-26, agents.vision.triangulation.triangulate_rectified) -> distance d (eq. 27) and deviation
-  phi (eq. 28). A pair whose centres are not on the same image row (|v_l - v_r| >
-  ``max_row_gap``: a rectified rig puts a point on one row in both images) is rejected as a
-  mismatch.
+  to the centroid of the mask's connected blob that holds the Hough centre (:func:`blob_centre`;
+  the paper variant keeps the Hough centre) -> rectified triangulation of the two centres in the
+  frame midway between the cameras (eqs. 25-26, agents.vision.triangulation
+  .triangulate_rectified) -> distance d (eq. 27) and deviation phi (eq. 28). With ``row_check``
+  a pair whose centres are not on the same image row (|v_l - v_r| > ``max_row_gap``: a
+  rectified rig puts a point on one row in both images) is rejected as a mismatch.
 
   Why the blob centroid: seen obliquely (the leader turning) the disc images as an ellipse; the
   Hough transform then returns a smaller inscribed circle off the ellipse's centre, and
@@ -36,10 +36,20 @@ pair is read in ARIA's degrees, w[deg/s] = 10 tanh(0.1 e[deg]), hence k_ew = 10 
 0.1745 rad/s and lambda_ew = 0.1 /deg = 5.73 /rad (the small-signal gain k_ew lambda_ew = 1 /s
 is the same in either unit; only the saturation differs).
 
-Feed-forward (``feedforward: true``, off by default; not in the paper): eqs. (41)-(44) treat the
-leader as static, so behind a leader driving at v_T both laws settle with a lag (for eq. 46,
-atanh(v_T / k_ev) / lambda_ev = 125 mm at 200 mm/s). :class:`LeaderMotion` estimates the
-leader's terms of the relative kinematics from successive fixes and the laws cancel them.
+Variants (``variant``):
+
+* ``paper``: the laws exactly as printed (eqs. 46-47, 53-55: the leader treated as static) on the
+  Hough centres of section V ("the points lP and rP are the coordinates of the target centre
+  calculated by hough transform", section VI), no row check.
+* ``project`` (the default): the same laws plus the leader's motion as feed-forward (``lead``
+  below), estimated by a Kalman filter on the triangulated target position alone
+  (agents.multi.leader_tracker; without it both laws trail d_d by about 110 mm behind a leader
+  at 200 mm/s), on the blob centroids above, with the row check.
+
+``feedforward`` (kalman | none), ``centre`` (blob | hough) and ``row_check`` override the
+variant's choice one at a time. Gains, control period and the fuzzy sets are the same in both
+(the sets are the project's design: the paper's Fig. 28 is missing; agents.multi.fuzzy_follow).
+benchmarks/bench_stereo_follow.py measures each change.
 
 Target lost: the follower stops (zero wheel speeds) and writes "target lost: <reason>" in the
 run's events; when a later pair is found it writes "target regained: d=..., phi=..." and tracks
@@ -58,13 +68,14 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.multi.fuzzy_follow import FuzzyFollowParams, flc
+from agents.multi.leader_tracker import LeaderTracker, planar, rectified_covariance
 from agents.observations import Observation, StereoReading
 from agents.vision.stereo_target import TargetDetection, detect_target
 from agents.vision.triangulation import distance_and_deviation, triangulate_rectified
 from comms.messages import Message
 
 __all__ = [
-    "LeaderMotion", "StereoFix", "StereoFollower", "StereoFollowerParams", "fuzzy_law", "lyapunov_law", "paper_frame",
+    "FollowControl", "StereoFix", "StereoFollower", "StereoFollowerParams", "fuzzy_law", "lyapunov_law", "paper_frame",
     "blob_centre", "perceive", "relative_kinematics", "wheel_speeds",
 ]
 
@@ -73,7 +84,8 @@ DEG = math.pi / 180.0
 
 
 class StereoFollowerParams(msgspec.Struct, forbid_unknown_fields=True):
-    """Controller, Table 3 gains (SI) and detector settings."""
+    """Controller, Table 3 gains (SI), variant and its choices (resolved at construction), leader
+    tracker and detector settings."""
 
     controller: Literal["lyapunov", "fuzzy"] = "lyapunov"
     d_d: Positive = 0.5  # 500 mm
@@ -91,8 +103,26 @@ class StereoFollowerParams(msgspec.Struct, forbid_unknown_fields=True):
     max_leak: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.25
     max_row_gap: Positive = 3.0
     cos_min: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.2
-    feedforward: bool = False  # not in the paper: cancel the leader's estimated motion (see LeaderMotion)
-    ff_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.3
+    variant: Literal["project", "paper"] = "project"
+    feedforward: Literal["kalman", "none"] | None = None  # None: kalman (project), none (paper)
+    centre: Literal["blob", "hough"] | None = None  # None: blob (project), hough (paper)
+    row_check: bool | None = None  # reject pairs more than max_row_gap apart; None: on (project), off (paper)
+    # leader tracker (agents.multi.leader_tracker): the blob centres' column std (tests/stereo:
+    # disparity errors up to 0.12 px); the leader's acceleration spectral density (on the circle
+    # v_T w_T = 0.028 m/s^2, which the tracker's model absorbs; this lets it follow the sine's
+    # reversal); the leader's speed std at the first fix (it drives at 0.2 m/s)
+    sigma_px: Positive = 0.2  # px
+    accel_std: Positive = 0.05  # m/s^2 per sqrt(Hz)
+    speed_std0: Positive = 0.3  # m/s
+
+    def __post_init__(self) -> None:
+        paper = self.variant == "paper"
+        if self.feedforward is None:
+            self.feedforward = "none" if paper else "kalman"
+        if self.centre is None:
+            self.centre = "hough" if paper else "blob"
+        if self.row_check is None:
+            self.row_check = not paper
 
 
 # ------------------------------------------------------------------------------------------
@@ -131,8 +161,9 @@ def lyapunov_law(d: float, phi: float, p: StereoFollowerParams, lead: tuple[floa
     far outside the rig's field of view).
 
     ``lead`` = (L_d, L_phi), the leader's own contribution to (d_dot, phi_dot) (zero in the paper,
-    which treats the target as static in eqs. 41-44): with it, v = (L_d - f_ev) / cos(phi) and
-    w = f_ew - (v / d) sin(phi) - L_phi give the same error dynamics behind a moving leader."""
+    which treats the target as static in eqs. 41-44; agents.multi.leader_tracker): with it,
+    v = (L_d - f_ev) / cos(phi) and w = f_ew - (v / d) sin(phi) - L_phi give the same error
+    dynamics behind a moving leader."""
     e_v, e_w = p.d_d - d, -phi
     f_ev = p.k_ev * math.tanh(p.lambda_ev * e_v)
     f_ew = p.k_ew * math.tanh(p.lambda_ew * e_w)
@@ -145,41 +176,11 @@ def lyapunov_law(d: float, phi: float, p: StereoFollowerParams, lead: tuple[floa
 
 def fuzzy_law(d: float, phi: float, p: StereoFollowerParams, lead: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
     """003 eqs. (51)-(55): v = FLC1(d - d_d), w = FLC2(phi_d - phi) (agents/multi/fuzzy_follow);
-    ``lead`` (not in the paper) adds L_d / cos(phi) to v and -L_phi to w."""
+    ``lead`` (not in the paper) adds L_d / cos(phi) to v and -L_phi to w: at e = 0 and phi = 0 the
+    follower then moves as the leader's terms of eq. (40) ask, so the rest point is d_d on the axis."""
     c = math.cos(phi)
     c = math.copysign(max(abs(c), p.cos_min), c)
     return flc(d - p.d_d, p.fuzzy.flc1) + lead[0] / c, flc(-phi, p.fuzzy.flc2) - lead[1]
-
-
-class LeaderMotion:
-    """Estimate of the leader's contribution (L_d, L_phi) to (d_dot, phi_dot), from successive
-    stereo fixes and the follower's own last command (an extension, not in 003).
-
-    With a moving leader, eq. (40) gains the leader's terms: d_dot = -v cos(phi) + L_d and
-    phi_dot = w + (v / d) sin(phi) + L_phi. Over one control period with (v, w) held,
-    L_d ~ (d_k - d_{k-1}) / dt + v cos(phi_{k-1}) and L_phi ~ (phi_k - phi_{k-1}) / dt - w -
-    (v / d_{k-1}) sin(phi_{k-1}); each is smoothed by an exponential filter of weight ``gain``.
-    Reset when the target is lost (no fix to difference)."""
-
-    def __init__(self, gain: float) -> None:
-        self.gain = gain
-        self.prev: tuple[float, float, float, float] | None = None
-        self.lead = (0.0, 0.0)
-
-    def update(self, d: float, phi: float, dt: float) -> tuple[float, float]:
-        if self.prev is not None:
-            d0, phi0, v0, w0 = self.prev
-            ld = (d - d0) / dt + v0 * math.cos(phi0)
-            lp = (phi - phi0) / dt - w0 - v0 / d0 * math.sin(phi0)
-            g = self.gain
-            self.lead = ((1 - g) * self.lead[0] + g * ld, (1 - g) * self.lead[1] + g * lp)
-        return self.lead
-
-    def commanded(self, d: float, phi: float, v: float, w: float) -> None:
-        self.prev = (d, phi, v, w)
-
-    def reset(self) -> None:
-        self.prev, self.lead = None, (0.0, 0.0)
 
 
 LAWS = {"lyapunov": lyapunov_law, "fuzzy": fuzzy_law}
@@ -191,7 +192,9 @@ LAWS = {"lyapunov": lyapunov_law, "fuzzy": fuzzy_law}
 
 @dataclass(frozen=True)
 class StereoFix:
-    """One stereo measurement: found, target centre in the mid frame, d, phi, and why not."""
+    """One stereo measurement: found, target centre in the mid frame, d, phi, and why not; ``cov``
+    the covariance (2, 2) of the centre's planar (forward, left) coordinates
+    (agents.multi.leader_tracker.rectified_covariance)."""
 
     found: bool
     point: np.ndarray | None
@@ -199,6 +202,7 @@ class StereoFix:
     phi: float
     reason: str
     row_gap: float = math.nan
+    cov: np.ndarray | None = None
 
 
 def blob_centre(det: TargetDetection) -> np.ndarray:
@@ -214,20 +218,24 @@ def blob_centre(det: TargetDetection) -> np.ndarray:
 
 
 def perceive(reading: StereoReading, p: StereoFollowerParams) -> StereoFix:
-    """Detector on both images, blob centres, row check, triangulation (eqs. 25-26), then
-    :func:`paper_frame`."""
+    """Detector on both images, their centres (blob centroids, or with ``centre: hough`` the Hough
+    circles' centres as printed), row check, triangulation (eqs. 25-26), then :func:`paper_frame`."""
     left, right = reading.left, reading.right
     if left.image is None or right.image is None:
         raise ValueError("the stereo sensor gives no images: set `render: true` on it")
+    hough = p.centre == "hough"
     kw = dict(cr_threshold=p.cr_threshold, kernel_size=p.kernel_size, min_radius=p.min_radius,
-              max_radius=p.max_radius, min_fill=p.min_fill, max_leak=p.max_leak)
+              max_radius=p.max_radius, min_fill=p.min_fill, max_leak=p.max_leak, refine=not hough)
     dets = [detect_target(left.image, **kw), detect_target(right.image, **kw)]
     for eye, det in zip(("left", "right"), dets):
         if not det.found:
             return StereoFix(False, None, math.nan, math.nan, f"{eye} image: {det.reason}")
-    cl, cr = blob_centre(dets[0]), blob_centre(dets[1])
+    if hough:
+        cl, cr = (np.asarray(det.centre, dtype=float) for det in dets)
+    else:
+        cl, cr = blob_centre(dets[0]), blob_centre(dets[1])
     gap = float(abs(cl[1] - cr[1]))
-    if gap > p.max_row_gap:
+    if p.row_check and gap > p.max_row_gap:
         return StereoFix(False, None, math.nan, math.nan,
                          f"stereo mismatch: the centres are {gap:.1f} px apart in rows (max {p.max_row_gap})", gap)
     try:
@@ -235,7 +243,43 @@ def perceive(reading: StereoReading, p: StereoFollowerParams) -> StereoFix:
     except ValueError as exc:
         return StereoFix(False, None, math.nan, math.nan, f"target not found: {exc}", gap)
     d, phi = paper_frame(pt)
-    return StereoFix(True, pt, d, phi, "", gap)
+    cov = rectified_covariance(pt, float(left.K[0, 0]), reading.baseline, p.sigma_px)
+    return StereoFix(True, pt, d, phi, "", gap, cov)
+
+
+# ------------------------------------------------------------------------------------------
+# one control period
+
+
+class FollowControl:
+    """The command from one fix: the controller's law and, with ``feedforward: kalman``, the
+    leader's terms from agents.multi.leader_tracker (predict with the command held since the last
+    fix, correct with this one, then L_d, L_phi). No fix: stop, and forget the leader. Used by
+    the behaviour and by the truth-closed loops of the tests and the benchmark."""
+
+    def __init__(self, p: StereoFollowerParams, dt: float) -> None:
+        self.p = p
+        self.law = LAWS[p.controller]
+        self.tracker = LeaderTracker(dt, p.accel_std, p.speed_std0) if p.feedforward == "kalman" else None
+        self.last: tuple[float, float] | None = None
+
+    def command(self, fix: StereoFix) -> tuple[float, float, tuple[float, float]]:
+        """(v, w, (L_d, L_phi)) in the paper frame."""
+        if not fix.found:
+            self.last = None
+            if self.tracker is not None:
+                self.tracker.reset()
+            return 0.0, 0.0, (0.0, 0.0)
+        lead = (0.0, 0.0)
+        if self.tracker is not None:
+            assert fix.point is not None and fix.cov is not None
+            if self.last is not None:
+                self.tracker.predict(*self.last)
+            self.tracker.correct(planar(fix.point), fix.cov)
+            lead = self.tracker.lead()
+        v, w = self.law(fix.d, fix.phi, self.p, lead)
+        self.last = (v, w)
+        return v, w, lead
 
 
 # ------------------------------------------------------------------------------------------
@@ -262,9 +306,8 @@ class StereoFollower(Behaviour):
             self.r, self.l = float(body["wheel_radius"]), float(body["axle_length"])
         elif self.kind != "unicycle":
             raise ValueError(f"{spec.id}: stereo_follower drives a diffdrive or unicycle body, got {self.kind!r}")
-        self.law = LAWS[self.params.controller]
+        self.control = FollowControl(self.params, spec.dt)
         self.seen: bool | None = None  # None until the first measurement
-        self.motion = LeaderMotion(self.params.ff_gain)
 
     def _action(self, v: float, w: float) -> np.ndarray:
         if self.kind == "diffdrive":
@@ -282,21 +325,14 @@ class StereoFollower(Behaviour):
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         fix = perceive(obs[self.params.sensor], self.params)
         events: list[str] = []
-        lead = (0.0, 0.0)
+        v, w, lead = self.control.command(fix)
         if fix.found:
-            if self.params.feedforward:
-                lead = self.motion.update(fix.d, fix.phi, self.spec.dt)
-            v, w = self.law(fix.d, fix.phi, self.params, lead)
-            self.motion.commanded(fix.d, fix.phi, v, w)
             if self.seen is False:
                 events.append(f"target regained: d={fix.d:.3f} m, phi={math.degrees(fix.phi):.1f} deg")
             elif self.seen is None:
                 events.append(f"target acquired: d={fix.d:.3f} m, phi={math.degrees(fix.phi):.1f} deg")
-        else:
-            v, w = 0.0, 0.0
-            self.motion.reset()
-            if self.seen is not False:
-                events.append(f"target lost: {fix.reason}; stopping")
+        elif self.seen is not False:
+            events.append(f"target lost: {fix.reason}; stopping")
         self.seen = fix.found
         pt = fix.point if fix.point is not None else np.full(3, math.nan)
         info = {

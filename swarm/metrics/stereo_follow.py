@@ -12,6 +12,10 @@ Metrics after the step (the closed loop's state): ``stereo_follow_distance`` (m)
 the time of its images (the world before the step: planar bodies integrate exactly for a
 constant action, so the world is stepped back by -dt with the applied actions; NaN when the
 target was not found).
+
+:func:`closed_on_truth` runs the follower's own control (agents.multi.stereo_follower
+.FollowControl: law, variant, leader tracker) on the true target centre instead of pixels: what
+the law does apart from the stereo perception (tests and benchmarks/bench_stereo_follow.py).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import numpy as np
 from swarm.metrics import MetricContext, metric
 from swarm.sensing.sensors import Mount
 
-__all__ = ["rig_geometry", "target_in_rig", "true_d_phi"]
+__all__ = ["closed_on_truth", "rig_geometry", "target_in_rig", "true_d_phi"]
 
 
 def rig_geometry(sc: Any, world: Any) -> dict[str, Any]:
@@ -66,6 +70,42 @@ def target_in_rig(states: tuple[np.ndarray, ...], world: Any, geo: dict[str, Any
 def true_d_phi(p_mid: np.ndarray) -> tuple[float, float]:
     """eqs. (27)-(28) on a true point: d (m), phi (rad, > 0 to the right)."""
     return float(math.hypot(p_mid[0], p_mid[2])), float(math.atan2(p_mid[0], p_mid[2]))
+
+
+def closed_on_truth(sc: Any) -> dict[str, np.ndarray]:
+    """The scenario's leader schedule and the follower's FollowControl fed with the true target
+    centre each period (no images; the fix's covariance as the stereo rig would give it). Rows
+    per step: t after the step, true d (m) and phi (rad) after it, the command (v, w), the lead
+    terms (L_d, L_phi)."""
+    import msgspec
+
+    from agents.multi.leader_tracker import rectified_covariance
+    from agents.multi.stereo_follower import FollowControl, StereoFix, StereoFollowerParams, wheel_speeds
+    from agents.multi.stereo_leader import StereoLeaderParams, leader_command
+    from swarm.runtime.tick import build_world  # here: the tick imports the metrics
+
+    world = build_world(sc)
+    geo = rig_geometry(sc, world)
+    gi = next(i for i, g in enumerate(sc.agents) if g.behaviour == "stereo_follower")
+    li = next(i for i, g in enumerate(sc.agents) if g.behaviour == "stereo_leader")
+    fp = msgspec.convert(sc.agents[gi].params, StereoFollowerParams)
+    lp = msgspec.convert(sc.agents[li].params, StereoLeaderParams)
+    body, rig = sc.agents[gi].body, sc.agents[gi].sensors[fp.sensor]
+    control = FollowControl(fp, sc.sim.dt)
+    rows = []
+    for k in range(sc.sim.steps):
+        p = target_in_rig(world.states, world, geo)
+        d, phi = true_d_phi(p)
+        cov = rectified_covariance(p, float(rig["fx"]), float(rig["baseline"]), fp.sigma_px)
+        v, w, lead = control.command(StereoFix(True, p, d, phi, "", 0.0, cov))
+        actions = [np.zeros(2)] * len(sc.agents)
+        actions[li] = np.array(leader_command(k * sc.sim.dt, lp.segments))
+        actions[gi] = np.array(wheel_speeds(v, w, body["wheel_radius"], body["axle_length"])
+                               if body["kind"] == "diffdrive" else (v, w))
+        world = world.step(actions, sc.sim.dt, sc.sim.substeps)
+        rows.append(((k + 1) * sc.sim.dt, *true_d_phi(target_in_rig(world.states, world, geo)), v, w, *lead))
+    a = np.array(rows)
+    return {key: a[:, i] for i, key in enumerate(("t", "d", "phi", "v", "w", "lead_d", "lead_phi"))}
 
 
 def _now(ctx: MetricContext) -> tuple[float, float]:

@@ -50,33 +50,3 @@ def true_d_phi(leader: tuple[float, float, float], follower: tuple[float, float,
     fwd = dx * math.cos(fth) + dy * math.sin(fth)
     left = -dx * math.sin(fth) + dy * math.cos(fth)
     return math.hypot(fwd, left), math.atan2(-left, fwd)
-
-
-def truth_loop(sc: Scenario) -> dict[str, np.ndarray]:
-    """The scenario's leader schedule and follower law, closed on the true (d, phi) (no images):
-    what the law does by itself (with its feed-forward if ``feedforward`` is on). Rows per step,
-    after the step."""
-    import msgspec
-
-    from agents.multi.stereo_follower import LAWS, LeaderMotion, StereoFollowerParams, wheel_speeds
-    from agents.multi.stereo_leader import StereoLeaderParams, leader_command
-    from swarm.metrics.stereo_follow import rig_geometry, target_in_rig
-    from swarm.metrics.stereo_follow import true_d_phi as rig_d_phi
-
-    world = build_world(sc)
-    geo = rig_geometry(sc, world)
-    fp = msgspec.convert(sc.agents[1].params, StereoFollowerParams)
-    lp = msgspec.convert(sc.agents[0].params, StereoLeaderParams)
-    body = sc.agents[1].body
-    motion = LeaderMotion(fp.ff_gain)
-    rows = []
-    for k in range(sc.sim.steps):
-        d, phi = rig_d_phi(target_in_rig(world.states, world, geo))
-        lead = motion.update(d, phi, sc.sim.dt) if fp.feedforward else (0.0, 0.0)
-        v, w = LAWS[fp.controller](d, phi, fp, lead)
-        motion.commanded(d, phi, v, w)
-        a_f = np.array(wheel_speeds(v, w, body["wheel_radius"], body["axle_length"]))
-        world = world.step([np.array(leader_command(k * sc.sim.dt, lp.segments)), a_f], sc.sim.dt)
-        rows.append(((k + 1) * sc.sim.dt, *rig_d_phi(target_in_rig(world.states, world, geo)), v, w))
-    a = np.array(rows)
-    return {key: a[:, i] for i, key in enumerate(("t", "d", "phi", "v", "w"))}

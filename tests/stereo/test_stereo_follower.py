@@ -43,6 +43,7 @@ def test_lost_stops_and_says_so_regained_tracks_again():
     back = beh.step(_obs(3, seen), [])
     assert len(back.events) == 1 and back.events[0].startswith("target regained: d=")
     assert back.info["found"] == 1.0 and abs(back.info["d"] - d) < 0.01 and np.any(back.action != 0)
+    assert (back.info["lead_d"], back.info["lead_phi"]) == (0.0, 0.0)  # the tracker forgot the leader: at rest again
     assert beh.step(_obs(4, seen), []).events == []
 
 
@@ -71,3 +72,19 @@ def test_leader_schedules_of_the_paper_tables():
                            body=dict(g.body), sensors={}, params=dict(g.params)), np.random.default_rng(0))
     dec = leader.step(Observation(k=0, t=0.0, readings={}), [])
     assert np.allclose(dec.action, [0.2, math.radians(8)]) and dec.outbox == []
+
+
+def test_variants_resolve_their_choices_and_explicit_choices_win():
+    from agents.multi.stereo_follower import StereoFollowerParams
+    from swarm.config import ConfigError, load
+
+    project, paper = StereoFollowerParams(), StereoFollowerParams(variant="paper")
+    assert (project.variant, project.feedforward, project.centre, project.row_check) == ("project", "kalman", "blob", True)
+    assert (paper.feedforward, paper.centre, paper.row_check) == ("none", "hough", False)
+    mixed = StereoFollowerParams(variant="paper", centre="blob", feedforward="kalman")
+    assert (mixed.feedforward, mixed.centre, mixed.row_check) == ("kalman", "blob", False)
+    sc = load("stereo_follow_sine", ["agents[1].params.variant=paper"])
+    assert sc.agents[1].params["feedforward"] == "none" and sc.agents[1].params["centre"] == "hough"
+    with pytest.raises(ConfigError) as e:
+        load("stereo_follow_circle", ["agents[1].params.variant=faithful"])
+    assert "\n" not in str(e.value) and "agents[1].params.variant" in str(e.value)

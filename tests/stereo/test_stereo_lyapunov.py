@@ -1,4 +1,5 @@
-"""The Lyapunov controller of 003 eqs. (46)-(50), on true measurements (estimation apart)."""
+"""The Lyapunov controller of 003 eqs. (46)-(50), on true measurements (estimation apart): the
+paper variant as printed, and the project's default with the leader's motion as feed-forward."""
 
 import math
 
@@ -8,7 +9,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from agents.multi.stereo_follower import StereoFollowerParams, lyapunov_law, relative_kinematics
-from stereo_world import PROPERTY, scenario, truth_loop
+from stereo_world import PROPERTY, scenario
+from swarm.metrics.stereo_follow import closed_on_truth
 
 P = StereoFollowerParams()
 
@@ -36,39 +38,72 @@ def test_law_makes_the_error_dynamics_of_eq_45_and_V_decrease(d, phi):
     assert V_dot <= 0.0 and (V_dot < 0.0 or (e_v == 0.0 and e_w == 0.0))
 
 
-def _static_leader(pose):
+def _static_leader(pose, variant):
     return scenario("stereo_follow_circle", "agents[0].params.segments=[{until: 1, v: 0.0, w: 0.0}]",
-                    f"agents[0].init.poses=[[{pose[0]}, {pose[1]}, {pose[2]}]]", "sim.steps=200")
+                    f"agents[0].init.poses=[[{pose[0]}, {pose[1]}, {pose[2]}]]", "sim.steps=200",
+                    f"agents[1].params.variant={variant}")
+
+
+STATIC_STARTS = ((1.5, 0.4, 0.3), (0.6, -0.2, -0.4), (2.2, -0.9, 0.0))
 
 
 def test_static_leader_the_follower_converges_and_V_never_grows():
-    for pose in ((1.5, 0.4, 0.3), (0.6, -0.2, -0.4), (2.2, -0.9, 0.0)):
-        r = truth_loop(_static_leader(pose))
+    """Eqs. (48)-(50) as printed (variant paper): V = (e_v^2 + e_w^2) / 2 never grows."""
+    for pose in STATIC_STARTS:
+        r = closed_on_truth(_static_leader(pose, "paper"))
         V = 0.5 * ((0.5 - r["d"]) ** 2 + r["phi"] ** 2)
         assert np.all(np.diff(V) <= 1e-12), pose
         assert abs(r["d"][-1] - 0.5) < 1e-3 and abs(r["phi"][-1]) < math.radians(0.1), pose
 
 
+def test_static_leader_the_feedforward_finds_no_leader_motion():
+    """The project variant behind a standing leader: the tracker's lead terms die out (what it
+    estimates while the follower turns is the rig's own lever arm, see leader_tracker) and the
+    follower settles at d_d on the axis as the paper's law does."""
+    for pose in STATIC_STARTS:
+        r = closed_on_truth(_static_leader(pose, "project"))
+        assert abs(r["d"][-1] - 0.5) < 1e-3 and abs(r["phi"][-1]) < math.radians(0.1), pose
+        assert abs(r["lead_d"][-1]) < 1e-3 and abs(r["lead_phi"][-1]) < 1e-3, pose
+
+
 def test_moving_leader_the_law_lags_by_atanh_v_over_k_ev():
     """Eqs. (41)-(45) treat the leader as static; behind a leader driving straight at v_T the
     follower settles where v = v_T, i.e. e_v = -atanh(v_T / k_ev) / lambda_ev (125.4 mm at 200 mm/s):
-    the law as written keeps a static distance error behind a moving leader."""
+    the law as written (variant paper) keeps a static distance error behind a moving leader."""
     sc = scenario("stereo_follow_circle", "agents[0].params.segments=[{until: 1000, v: 0.2, w: 0.0}]",
-                  "sim.steps=200")
-    r = truth_loop(sc)
+                  "sim.steps=200", "agents[1].params.variant=paper")
+    r = closed_on_truth(sc)
     lag = math.atanh(0.2 / P.k_ev) / P.lambda_ev
     assert abs(r["d"][-1] - 0.5 - lag) < 1e-3
     assert abs(r["phi"][-1]) < 1e-6 and abs(r["v"][-1] - 0.2) < 1e-4
 
 
 @pytest.mark.parametrize("controller", ["lyapunov", "fuzzy"])
-@pytest.mark.parametrize("w_t", [0.0, math.radians(8.0)])
+@pytest.mark.parametrize("w_t", [0.0, math.radians(8.0), -math.radians(5.0)])
 def test_feedforward_of_the_leader_motion_removes_the_static_error(controller, w_t):
-    """Extension (not in 003): with the leader's estimated terms of the relative kinematics
-    cancelled, the follower holds d_d behind a straight or circling leader (true measurements)."""
+    """The project variant (Kalman feed-forward, agents.multi.leader_tracker) on true
+    measurements: behind a straight, circling or right-turning leader at 200 mm/s the follower
+    holds d_d and points at the target, and its lead terms are the leader's: L_d = v cos(phi) once
+    d is constant (eq. 40 with the lead term, d_dot = 0)."""
     sc = scenario("stereo_follow_circle", f"agents[0].params.segments=[{{until: 1000, v: 0.2, w: {w_t}}}]",
-                  "sim.steps=200", f"agents[1].params.controller={controller}", "agents[1].params.feedforward=true")
-    r = truth_loop(sc)
+                  "sim.steps=200", f"agents[1].params.controller={controller}")
+    r = closed_on_truth(sc)
     late = r["t"] >= 30.0
-    assert np.max(np.abs(r["d"][late] - 0.5)) < 2e-3
-    assert np.max(np.abs(r["phi"][late])) < math.radians(0.2)
+    assert np.max(np.abs(r["d"][late] - 0.5)) < 1e-4
+    assert np.max(np.abs(r["phi"][late])) < math.radians(0.01)
+    assert np.allclose(r["lead_d"][late], r["v"][late] * np.cos(r["phi"][late]), atol=1e-4)
+
+
+@pytest.mark.parametrize("controller", ["lyapunov", "fuzzy"])
+def test_sinusoidal_leader_on_truth_both_variants(controller):
+    """The whole sinusoidal run of Table 1 (412 s, the turn reversing at 200 s) on true
+    measurements: the paper variant trails by about 115-120 mm throughout, the project's holds
+    d_d within 2 mm, the reversal included (1.2 mm measured)."""
+    out = {}
+    for variant in ("paper", "project"):
+        r = closed_on_truth(scenario("stereo_follow_sine", f"agents[1].params.controller={controller}",
+                                     f"agents[1].params.variant={variant}"))
+        m = (r["t"] >= 30.0) & (r["t"] < 412.0)
+        out[variant] = r["d"][m] - 0.5
+    assert np.all(out["paper"] > 0.09) and np.all(out["paper"] < 0.13)
+    assert np.max(np.abs(out["project"])) < 0.002

@@ -95,3 +95,32 @@ def test_planes_with_max_cr_leave_the_target_the_only_red_in_view():
     assert np.mean(cr[disc > 0] > 160) > 0.9
     unclamped = left_cr(replace(world, planes=tuple({k: v for k, v in p.items() if k != "max_cr"} for p in world.planes)))
     assert np.sum(unclamped[~near_disc] >= 160) > 50
+
+
+def test_the_paper_variant_triangulates_the_hough_centres_unchecked():
+    """Variant paper (section VI: "the points lP and rP are the coordinates of the target centre
+    calculated by hough transform"): the Hough circles' own centres, triangulated, with no row
+    check between the eyes. With the board turned 40 deg they are tens of mm off in depth (the
+    ellipse's inscribed circles, quantised to the pixel, differ between the eyes); the project's
+    blob centroids stay within the paper's 10 mm."""
+    from agents.vision.stereo_target import detect_target
+    from agents.vision.triangulation import triangulate_rectified
+
+    paper = StereoFollowerParams(variant="paper")
+    assert (paper.centre, paper.row_check, paper.feedforward) == ("hough", False, "none")
+    leader = (1.0, 0.25, math.radians(40))
+    d, _ = true_d_phi(leader)
+    errs = {"paper": [], "project": []}
+    for seed in range(3):
+        reading = stereo_at(leader, seed=seed)
+        fix = perceive(reading, paper)
+        kw = dict(max_radius=paper.max_radius, refine=False)
+        cl, cr = (detect_target(img, **kw).centre for img in (reading.left.image, reading.right.image))
+        expected = triangulate_rectified(cl[None], cr[None], reading.left.K, reading.right.K, reading.baseline,
+                                         frame="mid")[0]
+        assert fix.found and np.array_equal(fix.point, expected) and fix.row_gap == abs(cl[1] - cr[1])
+        errs["paper"].append(abs(fix.d - d))
+        blob = perceive(reading, P)
+        assert blob.row_gap < 0.5
+        errs["project"].append(abs(blob.d - d))
+    assert max(errs["paper"]) > 0.030 and max(errs["project"]) < DEPTH_BOUND

@@ -18,7 +18,8 @@ def _follower(run: RunData) -> tuple[int, float, str]:
     for g in cfg["agents"]:
         if g["behaviour"] == "stereo_follower":
             p = g["params"]
-            ctrl = p.get("controller", "lyapunov") + (" + feed-forward" if p.get("feedforward") else "")
+            ctrl = (f"{p.get('controller', 'lyapunov')}, {p.get('variant', 'project')} variant: "
+                    f"feed-forward {p.get('feedforward')}, {p.get('centre')} centres")
             return offset, float(p.get("d_d", 0.5)), ctrl
         offset += int(g.get("count", 1))
     raise ValueError("no stereo_follower group in the run")
@@ -31,7 +32,8 @@ def _col(run: RunData, key: str, i: int) -> np.ndarray | None:
 
 @figure_for("stereo_follower")
 def stereo_follow_figures(run: RunData, out: Path) -> list[Path]:
-    """stereo_follow.png: d (stereo and true) with d_d, d - d_d, phi, (v, w); and the paths."""
+    """stereo_follow.png: d (stereo and true) with d_d, d - d_d, phi, (v, w) and the leader
+    feed-forward L_d; and the paths."""
     plt = pyplot()
     i, d_d, ctrl = _follower(run)
     t = np.asarray(run["t"])  # world time after each step: the truth metrics
@@ -54,7 +56,8 @@ def stereo_follow_figures(run: RunData, out: Path) -> list[Path]:
     if "metric_stereo_follow_angle" in run.arrays:
         ax[2].plot(t, run["metric_stereo_follow_angle"], lw=1, label="true")
     ax[2].set_ylabel("phi [deg] (> 0 right)")
-    for key, lab, scale in (("info_v", "v [mm/s]", 1000.0), ("info_w", "w [deg/s]", 180.0 / np.pi)):
+    for key, lab, scale in (("info_v", "v [mm/s]", 1000.0), ("info_w", "w [deg/s]", 180.0 / np.pi),
+                            ("info_lead_d", "feed-forward L_d [mm/s]", 1000.0)):
         c = _col(run, key, i)
         if c is not None:
             ax[3].step(t_img, scale * c, where="post", lw=1, label=lab)
