@@ -90,8 +90,11 @@ def transition(v: float, w: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     else:
         G = np.array([[s, -(1.0 - c)], [1.0 - c, s]]) / w
     Rt = np.array([[c, s], [-s, c]])  # R(theta)^T
-    A = np.block([[Rt, Rt @ G], [np.zeros((2, 2)), np.eye(2)]])
-    b = np.concatenate([-Rt @ G @ np.array([v, 0.0]), np.zeros(2)])
+    RtG = Rt @ G
+    A = np.eye(4)
+    A[:2, :2], A[:2, 2:] = Rt, RtG
+    b = np.zeros(4)
+    b[:2] = -v * RtG[:, 0]  # -R^T G (v, 0)
     return A, b
 
 
