@@ -219,7 +219,8 @@ def blob_centre(det: TargetDetection) -> np.ndarray:
 
 def perceive(reading: StereoReading, p: StereoFollowerParams) -> StereoFix:
     """Detector on both images, their centres (blob centroids, or with ``centre: hough`` the Hough
-    circles' centres as printed), row check, triangulation (eqs. 25-26), then :func:`paper_frame`."""
+    circles' centres as printed), the row check if on, triangulation (eqs. 25-26), then
+    :func:`paper_frame`; the fix carries the covariance the leader tracker needs."""
     left, right = reading.left, reading.right
     if left.image is None or right.image is None:
         raise ValueError("the stereo sensor gives no images: set `render: true` on it")

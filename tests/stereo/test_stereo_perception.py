@@ -13,10 +13,11 @@ from swarm.sensing.render import clamp_chroma, make_texture
 P = StereoFollowerParams()
 
 # Bound, from benchmarks/bench_stereo_follow.py (0.4-2 m every 5 cm, 2 lateral offsets x 3 noise
-# seeds): |error| <= 3 mm up to 1.1 m, <= 9 mm up to 1.5 m, 12.7 mm at worst (1.75 m); RMS 3.8 mm.
-# At 320x240 (f = 246 px, b = 0.12 m) a disparity error of delta px gives d^2 delta / (f b) of
-# depth error (136 mm per px at 2 m): the worst case is delta = 0.12 px, the blob centroids'
-# sub-pixel accuracy. The test allows 2 mm + 0.15 px of disparity: 2.8 mm at 0.4 m, 22 mm at 2 m.
+# seeds, blob centres): |error| <= 2.6 mm up to 1.15 m, <= 8.5 mm up to 1.5 m; RMS 5.8 mm. At
+# 320x240 (f = 246 px, b = 0.12 m) a disparity error of delta px gives d^2 delta / (f b) of depth
+# error (136 mm per px at 2 m). The test allows 2 mm + 0.15 px of disparity: 2.8 mm at 0.4 m,
+# 22 mm at 2 m. Not sampled here: at 1.90 m the renderer's small disc (13 px radius) gives a
+# steady +25 mm (0.19 px, all seeds and both offsets), the curve's worst point.
 # The paper's +-10 mm (figs. 15-16) holds here up to 1.5 m.
 F_PX, BASELINE = 246.0, 0.12
 
