@@ -84,9 +84,13 @@ def test_every_shipped_behaviour_declares_its_needs_and_gets_typed_records():
             assert all(type(s).__module__ == "agents.spec" for s in sensors.values()), name
             assert isinstance(body_record(g), BodySpec)
     from agents.base import Behaviour
+    from agents.compose import Composite
 
     shipped = {n: c for n, c in behaviours().items() if c.__module__.startswith("agents.")}
     for name, cls in shipped.items():  # every shipped behaviour drives some body: each says which
+        if issubclass(cls, Composite):  # a composite's needs are its layers'
+            assert cls.layer_classes and all(c in shipped.values() for c in cls.layer_classes), name
+            continue
         assert cls.needs.__func__ is not Behaviour.needs.__func__, name
         assert cls.needs(cls.Params()).body, name
     assert len(shipped) >= 19
