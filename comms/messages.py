@@ -18,7 +18,7 @@ Example::
 
 from __future__ import annotations
 
-from typing import Any, Callable, ClassVar, Union
+from typing import Any, Callable, Union
 
 import msgspec
 import numpy as np
@@ -57,8 +57,6 @@ class Message(Record, kw_only=True):
     to: str | None = None
     sender: str = ""
     seq: int = 0
-
-    broadcast: ClassVar[bool] = True
 
 
 def _enc_hook(obj: Any) -> Any:

@@ -44,7 +44,6 @@ class LinkReport:
     delivered: list[tuple[int, int]] = field(default_factory=list)
     dropped: list[tuple[int, int]] = field(default_factory=list)
     sent: int = 0
-    bytes_hint: int = 0
 
 
 class Router:

@@ -519,9 +519,8 @@ def _behaviour_params(g: AgentGroup, known: dict[str, Any], at: list[str | int])
 
 def load(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Read, override and validate a scenario by name or path."""
-    raw, path = load_raw(name_or_path, overrides)
-    sc = validate(raw)
-    return sc
+    raw, _ = load_raw(name_or_path, overrides)
+    return validate(raw)
 
 
 def to_builtins(sc: Scenario) -> dict:

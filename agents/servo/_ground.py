@@ -137,13 +137,11 @@ class ModeLog:
 
     def __init__(self, mode: str = "start") -> None:
         self.mode = mode
-        self.switches: list[tuple[float, str, str]] = []
 
     def set(self, mode: str, t: float) -> list[str]:
         if mode == self.mode:
             return []
         old, self.mode = self.mode, mode
-        self.switches.append((t, old, mode))
         return [f"servo switch {old} -> {mode} at t={t:.3f}"]
 
     @property

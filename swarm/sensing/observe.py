@@ -18,7 +18,7 @@ class Sensing:
         self.sensors = sensors
         self.oracle = oracle
 
-    def observe(self, world: World, rng: np.random.Generator, active: np.ndarray | None = None) -> tuple[list[Observation], list[dict[str, Any]]]:
+    def observe(self, world: World, rng: np.random.Generator) -> tuple[list[Observation], list[dict[str, Any]]]:
         """Observations (what behaviours get) and truths (what the framework keeps), per agent."""
         n = world.n_agents
         readings: list[dict[str, Any]] = [{} for _ in range(n)]
