@@ -23,10 +23,10 @@ agents:
       camera: {kind: pinhole, fx: 400, fy: 400, u0: 320, v0: 240, width: 640, height: 480, noise_px: 0.5, desc_noise: 0.1, max_range: 7.0,
                render: true, render_every: 1000}   # association uses the first image only
     behaviour: data_association
-    params: {resolution: max_error_cut, features: opencv, max_dist: 150, ratio: 0.8, exchange_steps: 3}
+    params: {resolution: max_error_cut, features: opencv, max_dist: 150, ratio: 0.8}
     init:
       random: {low: [-4, -4, -3.14159], high: [4, 4, 3.14159], min_separation: 0.8}
-metrics: [assoc_precision_3d, assoc_recall_3d, assoc_consistent, assoc_done, components]
+metrics: [assoc_precision_3d, assoc_recall_3d, assoc_consistent, assoc_done, assoc_ticks_to_done, assoc_peers, assoc_rounds, assoc_msgs, assoc_kB, components]
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {reward: assoc_precision_3d, reward_scale: 1.0}

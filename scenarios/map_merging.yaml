@@ -19,7 +19,7 @@ agents:
     params: {anchor: 0, association: {max_dist: 1.0, ratio: 0.9, resolution: max_error_cut}}
     init:
       poses: [[-4.5, -0.5, 0.3], [-2.5, 0.8, 2.0], [-0.8, -1.0, -1.2], [1.0, 0.6, 3.0], [2.8, -0.6, 0.9], [4.3, 0.9, -2.4], [0.2, 2.2, 1.6], [-1.6, -2.6, -0.4]]
-metrics: [mm_pose_error, mm_map_error, mm_map_error_mean, assoc_done, connectivity]
+metrics: [mm_pose_error, mm_map_error, mm_map_error_mean, mm_unmerged, assoc_done, assoc_peers, assoc_msgs, assoc_kB, connectivity]
 record: {every: 1, flush_every: 50}
 # as a PettingZoo env (swarm.env)
 env: {unavailable: "the robots stay where they are: map merging runs on fixed relative measurements, there is nothing for a policy to drive"}

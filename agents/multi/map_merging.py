@@ -40,9 +40,9 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.association.behaviour import AssociationParams
+from agents.multi.association.behaviour import AssociationParams, node_config
 from agents.multi.association.matching import match_pair
-from agents.multi.association.node import DONE, AssociationNode, NodeConfig
+from agents.multi.association.node import AssociationNode
 from agents.multi.association.readings import RelativeRobotsReading  # noqa: F401 - decoded in agent processes
 from agents.observations import Observation
 from comms.messages import Message
@@ -130,7 +130,8 @@ class MapMerging(Behaviour):
 
         self.T_body_mid = Mount(**spec.sensors[p.stereo].get("mount", {})).transform()
         a = p.association
-        self.node = AssociationNode(spec.index, NodeConfig(a.max_dist, a.ratio, a.resolution, a.exchange_steps))
+        self.node = AssociationNode(spec.index, node_config(a))
+        self.started = False
         self.is_anchor = spec.index == p.anchor
         self.pose = np.zeros(3)
         self.informed = self.is_anchor
@@ -185,11 +186,13 @@ class MapMerging(Behaviour):
                         self.layers[owner] = (m.iters[r], m.labels[a:b].copy(), m.xyz[a:b].copy())
         outbox = self.node.step(inbox)
         rr = obs[p.ranges]
-        if self.node.phase == DONE:
+        self.started = self.started or self.node.done
+        if self.started:
             self._localize()
             self.iter += 1
             if self.informed:
-                self.layers[self.spec.id] = (self.iter, self.node.labels.copy(), to_common(self.pose, self.map_body))
+                own = self.node.own_labels()
+                self.layers[self.spec.id] = (self.iter, own.labels[own.final], to_common(self.pose, self.map_body[own.final]))
             outbox.append(MapMergePose(informed=self.informed, pose=self.pose.copy(), seen=list(rr.ids),
                                      xy=np.array([self.z(j) for j in rr.ids]).reshape(-1, 2)))
             if self.layers:
@@ -220,8 +223,8 @@ class MapMerging(Behaviour):
         own = np.full(L, np.nan)
         idx = np.full(L, np.nan)
         m = len(self.node.keys)
-        own[:m] = self.node.labels if self.node.labels is not None else -1
+        own[:m] = self.node.own_labels().labels
         idx[:m] = self.map_idx[:m]
         return {"mm_iter": self.iter, "mm_informed": int(self.informed), "mm_pose": self.pose.copy(),
                 "mm_map_label": ml, "mm_map": mp, "labels": own, "mm_left_idx": idx,
-                "done": int(self.node.phase == DONE)}
+                "done": int(self.node.done), "peers": len(self.node.peers), "round": self.node.progress.rounds}

@@ -34,7 +34,7 @@ def test_scenario_robots_detect_exactly_the_oracle_inconsistencies():
     nodes: list = []
     _run("inprocess", ["agents[0].params.max_dist=1.2", "agents[0].params.ratio=1.0"], keep=nodes)
     inst = SimpleNamespace(desc=[nd.desc for nd in nodes])
-    run = SimpleNamespace(nodes=nodes, completed=all(nd.phase == 3 for nd in nodes), ticks=30)
+    run = SimpleNamespace(nodes=nodes, completed=all(nd.done for nd in nodes), ticks=30)
     o = check_against_oracle(inst, NodeConfig(max_dist=1.2, ratio=1.0, resolution="max_error_cut"), run)
     assert any(o.conflicts.values())                                # the matcher did make mistakes here
 
@@ -97,3 +97,67 @@ def test_opencv_features_on_rendered_images_associate_the_same_3d_points():
     assert fin["assoc_done"] == 1.0 and fin["assoc_consistent"] == 1.0
     assert sum(d.info["links"] for d in res[-1].decisions) > 20
     assert fin["assoc_precision_3d"] > 0.9 and fin["assoc_recall_3d"] > 0.1
+
+
+def _final_metrics(overrides=()) -> dict:
+    sc = load("data_association", list(overrides))
+    sim = Simulation(sc)
+    sim.reset()
+    try:
+        for _ in range(sc.sim.steps):
+            r = sim.step()
+    finally:
+        sim.close()
+    return r.metrics
+
+
+def test_latency_and_loss_keep_the_nominal_recall():
+    """The shipped scenario at latency 1 and at loss 0.3 finishes within its 40 steps with the
+    recall of the latency-0, loss-0 run (within 0.05)."""
+    nominal = _final_metrics()
+    assert nominal["assoc_done"] == 1.0 and nominal["assoc_recall_graph"] == 1.0
+    for o in ("comms.latency=1", "comms.loss=0.3"):
+        m = _final_metrics([o])
+        assert m["assoc_done"] == 1.0 and m["assoc_consistent"] == 1.0, o
+        assert abs(m["assoc_recall"] - nominal["assoc_recall"]) <= 0.05, o
+        assert m["assoc_peers"] == nominal["assoc_peers"] and m["assoc_msgs"] > nominal["assoc_msgs"], o
+
+
+def test_precision_is_undefined_when_nothing_is_associated():
+    m = _final_metrics(["agents[0].params.max_dist=0.01", "agents[0].count=4", "sim.steps=20"])
+    assert m["assoc_done"] == 1.0 and m["assoc_pairs"] == 0
+    assert np.isnan(m["assoc_precision"]) and m["assoc_recall"] == 0 and m["assoc_recall_graph"] == 0
+
+
+def test_moving_robots_associate_the_neighbours_they_meet():
+    """Robots driving circles at latency 1: links appear during the protocol; the robots that meet
+    later associate, done is withdrawn and comes back, and the final labels are those of the
+    oracle on the pairs that exchanged descriptors."""
+    from types import SimpleNamespace
+
+    from assoc_helpers import agreed_pairs, check_against_oracle
+    from agents.multi.association.node import NodeConfig
+
+    sc = load("data_association", ["agents[0].params.v=0.3", "agents[0].params.w=0.4", "sim.steps=220",
+                                   "agents[0].count=6", "comms.latency=1"])
+    sim = Simulation(sc)
+    sim.reset()
+    events, first_graph, edges = [], None, set()
+    try:
+        for _ in range(sc.sim.steps):
+            r = sim.step()
+            first_graph = first_graph if first_graph is not None else set(map(tuple, r.graph.edges.tolist()))
+            edges |= set(map(tuple, r.graph.edges.tolist()))
+            events += [e for _, e in r.events if "association" in e]
+        nodes = [b.node for b in sim.executor.behaviours]
+    finally:
+        sim.close()
+    assert edges != first_graph
+    assert any("withdrawn" in e for e in events)
+    assert r.metrics["assoc_done"] == 1.0 and r.metrics["assoc_consistent"] == 1.0
+    run = SimpleNamespace(nodes=nodes, completed=True, ticks=sc.sim.steps)
+    pairs = agreed_pairs(run)
+    assert set(pairs) <= edges and len(pairs) > len(first_graph)
+    p = sc.agents[0].params
+    check_against_oracle(SimpleNamespace(desc=[nd.desc for nd in nodes]),
+                         NodeConfig(max_dist=p["max_dist"], ratio=p["ratio"], resolution=p["resolution"]), run)

@@ -118,3 +118,32 @@ def test_map_merging_identical_on_both_executors():
             sim.close()
         out[ex] = [np.concatenate([np.ravel(d.info["mm_map"]), d.info["mm_pose"], np.ravel(d.info["labels"])]) for d in res[-1].decisions]
     assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(out["inprocess"], out["processes"]))
+
+
+def _final(overrides) -> dict:
+    sc = load("map_merging", list(overrides))
+    sim = Simulation(sc)
+    sim.reset()
+    try:
+        for _ in range(sc.sim.steps):
+            r = sim.step()
+    finally:
+        sim.close()
+    return r.metrics
+
+
+def test_common_frame_and_merged_map_under_latency_and_loss():
+    for o in ("comms.latency=1", "comms.loss=0.3"):
+        m = _final([o])
+        assert m["assoc_done"] == 1.0, o
+        assert m["mm_unmerged"] == 0.0, o                      # every landmark the graph allowed is merged
+        assert m["mm_pose_error"] < 0.1 and m["mm_map_error"] < 0.3, o
+
+
+def test_map_error_counts_the_landmarks_left_unmerged():
+    """Association that links nothing: each robot's landmarks sit alone in the merged map, each
+    entry close to its landmark (the mean error of the entries looks fine), but none of the
+    shared landmarks is merged: mm_unmerged is 1 and the median error infinite."""
+    m = _final(["agents[0].params.association.max_dist=0.01"])
+    assert m["assoc_done"] == 1.0 and m["mm_map_error_mean"] < 0.3
+    assert m["mm_unmerged"] == 1.0 and m["mm_map_error"] == float("inf")

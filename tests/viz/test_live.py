@@ -130,7 +130,7 @@ def test_landmarks_take_the_global_labels_of_the_features_that_saw_them():
     raw = viz_raw(n=3, steps=30)
     raw["comms"] = {"range": 10.0}
     g = raw["agents"][0]
-    g.update(behaviour="data_association", params={"max_features": 64, "exchange_steps": 2},
+    g.update(behaviour="data_association", params={"max_features": 64},
              sensors={"camera": g["sensors"]["camera"]}, init={"poses": [[0, -3, 1.57], [0.5, -3, 1.57], [-0.5, -3, 1.57]]})
     del g["goal"]
     sim, v = make(raw)

@@ -11,15 +11,22 @@ method             OpenCV detector for ``features: opencv`` (sift | orb)
 max_features       cap on the robot's feature count (and the width of the logged labels)
 max_dist, ratio    matcher gate and symmetric ratio test (matching.py)
 resolution         trees | max_error_cut | none
-exchange_steps     ticks of descriptor exchange before the association graph is frozen
+hello_every        ticks between the beacons of a robot with nothing to tell (so that robots
+                   meeting later find each other)
+neighbour_timeout  ticks without hearing a neighbour before the robot stops waiting for it
+                   (liveness only: never decides a label)
 v, w               constant body velocity while associating (0: stand still); moving robots
                    make the communication graph switch during the protocol
 =================  =====================================================================
 
-The robot holds still (or drives at (v, w)) and reads its features once, at its first step.
-``info``: phase (0 exchange .. 3 done), round, peers, links, kept, inconsistent (own features in
-inconsistent components), waiting (peers it waits for), done, and ``labels`` (max_features,)
-global label of each own feature (-1 before done, NaN padding).
+The robot holds still (or drives at (v, w)) and reads its features once, at its first step; the
+protocol (node.py) runs as long as the robot does: a neighbour met later is associated then.
+``info``: phase (0 discover .. 3 done), round (propagation rounds), peers (association
+neighbours), links (own local links), kept (own links kept by the final resolution),
+inconsistent (own features in inconsistent components), waiting (robots it waits for), done,
+final (own features with a final label) and ``labels`` (max_features,) global label of each own
+feature (-1 while not final, NaN padding). Layers stacked on the same robot read
+:meth:`DataAssociation.own_labels` in the same step.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.association.node import DONE, AssociationNode, NodeConfig
+from agents.multi.association.node import AssociationNode, NodeConfig, OwnLabels
 from agents.observations import CameraReading, Observation
 
 
@@ -42,9 +49,14 @@ class AssociationParams(msgspec.Struct, forbid_unknown_fields=True):
     max_dist: Annotated[float, msgspec.Meta(gt=0)] = 0.6
     ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 1.0
     resolution: Literal["trees", "max_error_cut", "none"] = "max_error_cut"
-    exchange_steps: Annotated[int, msgspec.Meta(ge=1)] = 3
+    hello_every: Annotated[int, msgspec.Meta(ge=1)] = 4
+    neighbour_timeout: Annotated[int, msgspec.Meta(ge=1)] = 12
     v: float = 0.0
     w: float = 0.0
+
+
+def node_config(p: AssociationParams) -> NodeConfig:
+    return NodeConfig(p.max_dist, p.ratio, p.resolution, p.hello_every, p.neighbour_timeout)
 
 
 def opencv_features(image: np.ndarray, method: str, max_features: int) -> tuple[np.ndarray, np.ndarray]:
@@ -78,8 +90,9 @@ class DataAssociation(Behaviour):
         p = self.params
         if p.sensor not in spec.sensors:
             raise ValueError(f"{spec.id}: params.sensor: no sensor {p.sensor!r}; it has {sorted(spec.sensors)}")
-        self.node = AssociationNode(spec.index, NodeConfig(p.max_dist, p.ratio, p.resolution, p.exchange_steps))
+        self.node = AssociationNode(spec.index, node_config(p))
         self.uv = np.zeros((0, 2))
+        self.was_done = False
 
     def start(self, obs: Observation) -> None:
         uv, desc, _ = features_of(obs[self.params.sensor], self.params)
@@ -93,29 +106,37 @@ class DataAssociation(Behaviour):
         return Decision(action=np.array([self.params.v, self.params.w]), outbox=outbox, info=self.info(),
                         events=self.events())
 
+    def own_labels(self) -> OwnLabels:
+        """The robot's current global labels of its own features (node.OwnLabels)."""
+        return self.node.own_labels()
+
     def events(self) -> list[str]:
         n = self.node
-        if n.phase == DONE and n.done_tick == n.tick:
-            return [f"association done at tick {n.tick}: {n.final_round} rounds, "
-                    f"{int(n.detection.inconsistent.sum())} own features in inconsistent components"]
-        return []
+        out = []
+        if n.done and not self.was_done:
+            out.append(f"association done at tick {n.tick}: {n.progress.rounds} rounds, {len(n.peers)} peers, "
+                       f"{n.n_inconsistent} own features in inconsistent components")
+        elif self.was_done and not n.done:
+            out.append(f"association done withdrawn at tick {n.tick}: new information, waiting for {n.waiting()}")
+        self.was_done = n.done
+        return out
 
     def info(self) -> dict:
-        n = self.node
-        mf = self.params.max_features
-        labels = np.full(mf, np.nan)
-        m = len(n.keys)
-        if n.labels is not None:
-            labels[:m] = n.labels
-        else:
-            labels[:m] = -1
-        links = sum(len(pl) for pl in n.links.values())
-        kept = sum(int(k.sum()) for k in n.kept.values()) if n.phase == DONE else links
-        out = {"phase": n.phase, "round": n.round, "peers": len(n.peers), "links": links, "kept": kept,
-               "inconsistent": int(n.detection.inconsistent.sum()) if n.detection is not None else 0,
-               "waiting": len(n.need()), "done": int(n.phase == DONE), "labels": labels}
-        if self.params.features == "opencv":
-            uv = np.full((mf, 2), np.nan)
-            uv[:m] = self.uv[:m]
-            out["uv"] = uv
-        return out
+        return association_info(self.node, self.params.max_features, self.uv if self.params.features == "opencv" else None)
+
+
+def association_info(n: AssociationNode, max_features: int, uv: np.ndarray | None = None) -> dict:
+    """The ``info`` of an association node (module docstring), padded to ``max_features``."""
+    own = n.own_labels()
+    m = len(n.keys)
+    labels = np.full(max_features, np.nan)
+    labels[:m] = own.labels
+    links = n.link_list()
+    out = {"phase": n.phase, "round": n.progress.rounds, "peers": len(n.peers), "links": len(links),
+           "kept": sum(1 for *_, k in links if k), "inconsistent": n.n_inconsistent,
+           "waiting": len(n.waiting()), "done": int(n.done), "final": int(own.final.sum()), "labels": labels}
+    if uv is not None:
+        pad = np.full((max_features, 2), np.nan)
+        pad[:m] = uv[:m]
+        out["uv"] = pad
+    return out

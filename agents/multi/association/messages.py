@@ -1,7 +1,9 @@
 """Messages of the distributed data association protocol (prefix ``Assoc``: names are unique
 project-wide). Every message carries the sender's agent index ``robot`` (robots identify each
-other when they communicate) and its local ``tick`` (steps since reset; the robots step in
-lockstep, so a tick says whether a status was composed after a message was sent).
+other when they communicate) and its step count ``tick``. The robots step in lockstep, so a
+receiver learns the one-way delay d = its tick - ``tick`` (1 + latency), and a status composed
+at tick s tells it that whatever it sent at ticks <= s - d had arrived, or was lost, by then:
+that is how a robot decides to resend without a timer.
 """
 
 from __future__ import annotations
@@ -20,62 +22,47 @@ class AssocFeatures(Message):
 
 
 class AssocStatus(Message):
-    """Small per-tick status: phase, who the sender holds features of (``have``), its frozen
-    association neighbours (``peers``), propagation round, whom it waits for (``need``), whose
-    tree labels it holds, per inconsistent component (id = smallest key) how many link reports
-    it holds, and which peers it has seen done."""
+    """The sender's state, every tick while it has something to tell, else every
+    ``hello_every`` ticks (a beacon that lets robots meeting later find each other).
+
+    ``heard``: the robots it currently hears. ``have``: robots whose descriptors it holds. ``peers``: its association
+    neighbours (pairs established). ``log_from`` / ``log_have``: for each robot whose updates it
+    receives, the version up to which it holds that robot's update log without a gap.
+    ``settled``: it has heard back from the network and completed the exchange with every
+    neighbour it currently hears. ``views``: digests of its complete components (views.py) and
+    ``conf_ptr`` / ``conf_bits``: per view, the members known to hold that same view (packed
+    bits over the sorted members); a ``done`` sender holds every member confirmed and sends no
+    bits. A beacon (quiet sender) lists no views."""
 
     robot: int
     tick: int
-    phase: int
+    settled: bool = False
+    done: bool = False
+    heard: list[int] = []
     have: list[int] = []
     peers: list[int] = []
-    round: int = 0
-    final: bool = False
-    need: list[int] = []
-    got_from: list[int] = []
-    got_round: list[int] = []
-    trees_from: list[int] = []
-    comp_ids: np.ndarray = np.zeros(0, np.int64)
-    comp_counts: np.ndarray = np.zeros(0, np.int64)
-    done: bool = False
-    done_seen: list[int] = []
-    ack_missing: list[int] = []
+    log_from: list[int] = []
+    log_have: list[int] = []
+    views: np.ndarray = np.zeros(0, np.int64)
+    conf_ptr: np.ndarray = np.zeros(1, np.int64)
+    conf_bits: np.ndarray = np.zeros(0, np.uint8)
 
 
-class AssocRows(Message):
-    """Propagation: entries (feature, key, hop distance) of the sender's rows of A^t for its
-    linked features, those with ``lo < dist <= round`` (each entry is sent once, resent only to
-    fill a gap a peer reports); ``final``: the rows have stopped growing at ``round``."""
+class AssocUpdate(Message):
+    """Versions ``lo < v <= hi`` of the sender's update log (propagation.py): row entries (own
+    feature ``feats[e]`` now reaches feature ``keys[e]``: new non-zeros of its rows of A^t) and
+    link reports (feature ``rkeys[r]`` is linked to ``rnbr[rptr[r]:rptr[r+1]]`` with matching
+    errors ``rerr[...]``), which the robots of inconsistent components relay. Broadcast, or
+    addressed (``to``) to one peer to fill a gap; then its row entries are those of the
+    sender's features linked to that peer."""
 
     robot: int
     tick: int
     lo: int
-    round: int
-    final: bool
-    peers: list[int]
+    hi: int
     feats: np.ndarray
     keys: np.ndarray
-    dist: np.ndarray
-
-
-class AssocTrees(Message):
-    """Tree resolution: root key of the tree of each of the sender's linked features (-1: the
-    feature's component is consistent)."""
-
-    robot: int
-    tick: int
-    feats: np.ndarray
-    tree: np.ndarray
-
-
-class AssocReports(Message):
-    """Maximum error cut: link reports of features of inconsistent components. Report r names
-    feature ``keys[r]`` and its links to ``nbr[ptr[r]:ptr[r+1]]`` with errors ``err[...]``."""
-
-    robot: int
-    tick: int
-    keys: np.ndarray
-    ptr: np.ndarray
-    nbr: np.ndarray
-    err: np.ndarray
+    rkeys: np.ndarray
+    rptr: np.ndarray
+    rnbr: np.ndarray
+    rerr: np.ndarray

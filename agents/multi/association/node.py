@@ -1,29 +1,41 @@
 """The protocol one robot runs: exchange -> local association -> propagation -> detection ->
-resolution -> global labels, over one-hop messages only. Pure state machine, no I/O.
+resolution -> global labels, over one-hop messages only, correct under latency, loss and
+switching links. Pure state machine, no I/O.
 
-Phases (000_591438af36df7527.txt, "Distributed Data Association"):
+Source: 000_591438af36df7527.txt, "Distributed Data Association" (the slides give the stages;
+the message protocol that makes them survive the network is ours, described here).
 
-0 EXCHANGE   broadcast S_i (descriptors); hold the neighbours' S_j; for ``exchange_steps`` ticks.
-             Then freeze the association neighbours: P_i = {j : i holds S_j and j's status says
-             it holds S_i}, and compute A_ij for j in P_i (matching.py).
-1 PROPAGATE  rows of A^t (propagation.py), one round per tick when every peer's round-t rows are
-             in. A peer's first message carries its own P_j; if i is not in it, i drops j (and
-             its links): the association graph is the set of links both ends agree on, so
-             A_ij = A_ji^T holds even if a message of the exchange was lost. Done when a round
-             adds nothing (the rows are the components); then detection (detection.py).
-2 RESOLVE    trees: send the tree of each linked feature (trees.py), wait for the peers';
-             max_error_cut: flood the link reports of inconsistent components, wait for all
-             members' reports (max_error_cut.py); none: nothing.
-3 DONE       labels of the own features fixed (labels.py); keep answering until every peer
-             has seen this robot done, then fall silent.
+Every tick the robot reads its inbox, updates its state and answers; nothing depends on a tick
+count. Stages (all run concurrently; a robot may be in several at once for different
+components):
 
-Correctness under message loss and graph switching: every phase waits for the data it needs
-from its (frozen) peers and never guesses; a robot re-sends its data when a peer's status,
-composed after the last send, shows the peer still lacks it. A lost message therefore only
-delays. If a peer leaves communication range, the robots that need it wait ("need" lists it,
-the behaviour reports it in ``info``) and resume when it is back; they never hand out labels
-computed from partial data. Robots that meet only after the exchange are not associated (the
-association graph is fixed at the freeze, as in the slides: A is computed once).
+Exchange      robot i broadcasts its descriptors S_i at its first step and whenever a
+              neighbour's status, composed after hearing i's latest sending (``echo``), still
+              shows it lacks them (a lost message is sent again; a neighbour met later gets
+              them then). Neighbours are learnt from what arrives (statuses).
+Association   the pair (i, j) is *established* at i when i holds S_j and j's status says it holds
+              S_i; i then computes A_ij = F(S_i, S_j) (matching.py, canonical order, so both ends
+              compute the same links bit for bit) and adds the links to its rows. The
+              association graph is the set of pairs whose descriptors crossed in both
+              directions: a pair established at one end is established at the other as soon
+              as a status of the first reaches it. Pairs are never dropped.
+Propagation   rows of A^t, updated asynchronously as rows arrive (propagation.py); growths go out
+              through a versioned log with acknowledgements and per-peer retransmission.
+Detection     each row is checked for two features of one robot (detection.py).
+Resolution    robots of inconsistent components relay the members' link reports; every robot
+              resolves each complete view alike (views.py).
+Labels        a feature's label is final when every member of its component holds the same
+              view (confirmation, views.py); the robot is done when it is *settled* (it has heard
+              back from the network and completed the exchange with every neighbour heard in
+              the last ``neighbour_timeout`` ticks) and every feature is final. New information
+              (a neighbour met later, a longer row, a new report) withdraws finality until the
+              new view is confirmed; final labels agree across robots at every step (views.py).
+Quiet         a done robot whose live peers all say done and hold its whole log sends only a
+              beacon status every ``hello_every`` ticks (so that robots meeting later find each
+              other); it answers any request.
+
+Timeouts only decide whom a robot waits for (liveness), never a label: a robot that waits for a
+neighbour gone out of range says so (``waiting``) and resumes when it is back.
 """
 
 from __future__ import annotations
@@ -32,66 +44,114 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.multi.association.detection import Detection, detect
 from agents.multi.association.labels import ROBOT_SHIFT, make_keys
 from agents.multi.association.matching import PairLinks, local_links
-from agents.multi.association.max_error_cut import max_error_cut, pieces
-from agents.multi.association.messages import AssocFeatures, AssocReports, AssocRows, AssocStatus, AssocTrees
-from agents.multi.association.propagation import Rows, RowStore, advance
-from agents.multi.association.trees import tree_of_rows
+from agents.multi.association.messages import AssocFeatures, AssocStatus, AssocUpdate
+from agents.multi.association.propagation import Rows, UpdateLog
+from agents.multi.association.views import RESOLUTIONS, Confirmations, ReportStore, Resolution, View, make_view, resolve
 
-EXCHANGE, PROPAGATE, RESOLVE, DONE = 0, 1, 2, 3
+DISCOVER, PROPAGATE, RESOLVE, DONE = 0, 1, 2, 3
 
 
-@dataclass
+@dataclass(frozen=True)
 class NodeConfig:
+    """Matcher gate and ratio (matching.py), resolution, and the liveness constants (ticks)."""
+
     max_dist: float = 0.6
     ratio: float = 1.0
     resolution: str = "max_error_cut"
-    exchange_steps: int = 3
+    hello_every: int = 4
+    neighbour_timeout: int = 12
+
+    def __post_init__(self) -> None:
+        if self.resolution not in RESOLUTIONS:
+            raise ValueError(f"resolution: expected one of {RESOLUTIONS}, got {self.resolution!r}")
+        if self.hello_every < 1 or self.neighbour_timeout < 1:
+            raise ValueError("hello_every and neighbour_timeout: expected integers >= 1")
+
+
+@dataclass(frozen=True, eq=False)
+class OwnLabels:
+    """A robot's global labels for its own features, for the layers stacked on it.
+
+    ``labels[f]``: global label of feature f (a feature key, labels.py), -1 while not final;
+    ``final[f]``: the label is confirmed by every robot of its component (views.py);
+    ``done``: every feature is final and the robot has settled its neighbourhood."""
+
+    labels: np.ndarray
+    final: np.ndarray
+    done: bool
 
 
 @dataclass
-class Counters:
-    messages: int = 0
-    bytes: int = 0
+class Neighbour:
+    """What robot i knows of robot j."""
+
+    heard: int = -1                  # own tick at which j was last heard
+    delay: int = 1                   # ticks a message takes from j (1 + latency)
+    agent: str = ""                  # j's agent id (to address messages)
+    status: AssocStatus | None = None
+    view_status: AssocStatus | None = None   # latest status listing views
+    desc: np.ndarray | None = None   # S_j once received
+    links: PairLinks | None = None   # A_ij once the pair is established
+    log_have: int = 0                # j's log held without a gap up to this version
+
+    def arrived_by(self) -> int:
+        """Messages this robot sent at ticks <= this had reached j (or were lost) when j composed
+        its latest status (the robots step in lockstep and links are symmetric)."""
+        return -1 if self.status is None else self.status.tick - self.delay
+
+    def log_have_of(self, robot: int) -> int:
+        s = self.status
+        if s is None:
+            return 0
+        try:
+            return s.log_have[s.log_from.index(robot)]
+        except ValueError:
+            return 0
 
 
 @dataclass
+class Progress:
+    """Counters for the behaviour's info and the benchmarks."""
+
+    rounds: int = 0          # ticks at which own rows grew (propagation rounds)
+    done_tick: int = -1      # tick at which the robot last became done
+    withdrawn: int = 0       # times done was withdrawn
+    messages: int = 0        # messages sent
+
+
 class AssociationNode:
     """State of robot ``robot``'s association protocol; feed it with :meth:`step`."""
 
-    robot: int
-    cfg: NodeConfig
-    tick: int = 0
-    phase: int = EXCHANGE
-    desc: np.ndarray | None = None
-    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    feats_of: dict[int, np.ndarray] = field(default_factory=dict)
-    status_of: dict[int, AssocStatus] = field(default_factory=dict)
-    peers: set[int] = field(default_factory=set)
-    confirmed: set[int] = field(default_factory=set)
-    links: dict[int, PairLinks] = field(default_factory=dict)
-    store: RowStore | None = None
-    rows: Rows | None = None
-    round: int = 0
-    final: bool = False
-    sent_round: int = -1
-    peer_store: dict[int, RowStore] = field(default_factory=dict)
-    peers_of: dict[int, list[int]] = field(default_factory=dict)
-    detection: Detection | None = None
-    trees: np.ndarray | None = None
-    trees_of: dict[int, dict[int, int]] = field(default_factory=dict)
-    reports: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    wanted: dict[int, np.ndarray] = field(default_factory=dict)
-    kept: dict[int, np.ndarray] = field(default_factory=dict)
-    labels: np.ndarray | None = None
-    done_tick: int = -1
-    final_round: int = -1
-    last_sent: dict[str, int] = field(default_factory=dict)
-    dirty: set[str] = field(default_factory=set)
-    sent_reports: set[int] = field(default_factory=set)
-    told_done: set[int] = field(default_factory=set)
+    def __init__(self, robot: int, cfg: NodeConfig) -> None:
+        self.robot = int(robot)
+        self.cfg = cfg
+        self.tick = 0
+        self.desc: np.ndarray | None = None
+        self.keys = np.zeros(0, np.int64)
+        self.nbrs: dict[int, Neighbour] = {}
+        self.rows = Rows(self.keys)
+        self.log = UpdateLog()
+        self.reports = ReportStore()
+        self.relayed: dict[int, int] = {}            # report key -> size put in the log
+        self.own_links: list[list[tuple[int, float]]] = []
+        self.views: list[View] = []                  # per own feature
+        self.n_inconsistent = 0                      # own features in inconsistent views
+        self.conf = Confirmations()
+        self.resolved: dict[int, Resolution] = {}    # digest -> resolution
+        self.settled = False
+        self.done = False
+        self.features_sent = -1
+        self.status_sent = -1
+        self.progress = Progress()
+        self._dirty = True                           # rows, links or reports changed
+        self._fresh: set[int] = set()                # neighbours with a new view status
+        self._own_pos: dict[int, np.ndarray] = {}    # digest -> positions of own members
+        self._view_cache: dict[tuple, View] = {}     # members -> view, while its reports hold
+        self._new_reports: set[int] = set()          # report keys changed since the views were built
+        self._final = np.zeros(0, bool)
+        self._cache: dict[str, object] = {}          # own_labels, link_list until the state changes
 
     # ------------------------------------------------------------------ inputs
     def set_features(self, desc: np.ndarray) -> None:
@@ -100,316 +160,314 @@ class AssociationNode:
             raise ValueError(f"features: expected descriptors (m, D), got shape {d.shape}")
         self.desc = d
         self.keys = make_keys(self.robot, len(d))
-        self.dirty.add("features")
+        self.rows = Rows(self.keys)
+        self.own_links = [[] for _ in range(len(d))]
+        self._final = np.zeros(len(d), bool)
+        self._dirty = True
 
     def _receive(self, inbox: list) -> None:
         for m in inbox:
             j = getattr(m, "robot", None)
-            if j is None or j == self.robot:
+            if j is None or j == self.robot or not isinstance(m, (AssocFeatures, AssocStatus, AssocUpdate)):
                 continue
+            nb = self.nbrs.setdefault(j, Neighbour())
+            nb.heard = self.tick
+            nb.delay = self.tick - m.tick
+            nb.agent = m.sender or nb.agent
             if isinstance(m, AssocFeatures):
-                if self.phase == EXCHANGE:
-                    self.feats_of[j] = m.desc
+                if nb.desc is None:
+                    nb.desc = m.desc
             elif isinstance(m, AssocStatus):
-                old = self.status_of.get(j)
-                if old is None or m.tick >= old.tick:
-                    self.status_of[j] = m
-            elif isinstance(m, AssocRows):
-                self.peers_of[j] = m.peers
-                st = self.peer_store.setdefault(j, RowStore())
-                if m.lo <= st.have < m.round:
-                    keep = m.dist > st.have
-                    st.add(m.feats[keep], m.keys[keep], m.dist[keep], m.round)
-                if m.lo <= st.have and st.have == m.round and m.final:
-                    st.final = True
-            elif isinstance(m, AssocTrees):
-                self.trees_of[j] = dict(zip(m.feats.tolist(), m.tree.tolist()))
-            elif isinstance(m, AssocReports):
-                for r in range(len(m.keys)):
-                    k = int(m.keys[r])
-                    if k not in self.reports:
-                        a, b = m.ptr[r], m.ptr[r + 1]
-                        self.reports[k] = (m.nbr[a:b].copy(), m.err[a:b].copy())
-                        self.dirty.add("reports")
-
-    # ------------------------------------------------------------------ phases
-    def _freeze(self) -> None:
-        have_me = {j for j, s in self.status_of.items() if self.robot in s.have}
-        self.peers = {j for j in self.feats_of if j in have_me}
-        for j in sorted(self.peers):
-            self.links[j] = local_links(self.robot, self.desc, j, self.feats_of[j], self.cfg.max_dist, self.cfg.ratio)
-        self.feats_of = {}
-        self.store = RowStore(track=True)
-        m = len(self.keys)
-        self.store.add(np.arange(m), self.keys, np.zeros(m, np.int32), 0)   # A^0 = I
-        self.round = 0
-        self.phase = PROPAGATE
-        self.dirty.add("rows")
-
-    def _peer_list(self, j: int) -> list[int] | None:
-        s = self.status_of.get(j)
-        if s is not None and s.phase >= PROPAGATE:
-            return s.peers
-        return self.peers_of.get(j)
-
-    def _confirm(self) -> None:
-        for j in sorted(self.peers - self.confirmed):
-            pl = self._peer_list(j)
-            if pl is None:
-                continue
-            if self.robot in pl:
-                self.confirmed.add(j)
+                if nb.status is None or m.tick >= nb.status.tick:
+                    nb.status = m
+                    if len(m.views):
+                        nb.view_status = m
+                        self._fresh.add(j)
             else:
-                self.peers.discard(j)
-                self.links.pop(j, None)
+                self._receive_update(j, nb, m)
 
-    def need(self) -> list[int]:
-        """Peers this robot is waiting for in its current phase."""
-        if self.phase == PROPAGATE:
-            out = []
-            for j in sorted(self.peers):
-                if j not in self.confirmed:
-                    out.append(j)
-                    continue
-                st = self.peer_store.get(j)
-                if len(self.links[j]) and (st is None or not st.ready_for(self.round)):
-                    out.append(j)
-            return out
-        if self.phase == RESOLVE and self.cfg.resolution == "trees":
-            return [j for j in self._tree_peers() if j not in self.trees_of]
-        return []
+    def _receive_update(self, j: int, nb: Neighbour, m: AssocUpdate) -> None:
+        if m.lo <= nb.log_have < m.hi:
+            nb.log_have = m.hi
+        grown = self.rows.receive(j, m.feats, m.keys)
+        if grown:
+            self.log.append_rows(grown)
+            self._dirty = True
+        for r, k in enumerate(m.rkeys.tolist()):
+            a, b = m.rptr[r], m.rptr[r + 1]
+            if self.reports.hold(k, m.rnbr[a:b], m.rerr[a:b]):
+                self._new_reports.add(k)
+                self._dirty |= k in self.rows.reached
 
-    def _propagate(self) -> None:
-        self._confirm()
-        if self.final or self.need():
-            return
-        links = {j: (self.links[j].mine, self.links[j].theirs) for j in sorted(self.confirmed) if len(self.links[j])}
-        feat, key = advance(self.store, self.round, links, {j: self.peer_store[j] for j in links})
-        if len(feat):
-            self.round += 1
-            self.store.add(feat, key, np.full(len(feat), self.round, np.int32), self.round)
-        else:
-            self.final = True
-            self.store.final = True
-            self.final_round = self.round
-            self.rows = self.store.rows(len(self.keys))
-            self._detect()
-        self.dirty.add("rows")
+    # ------------------------------------------------------------------ stages
+    def _live(self, nb: Neighbour) -> bool:
+        return nb.heard >= 0 and self.tick - nb.heard <= self.cfg.neighbour_timeout
 
-    def _detect(self) -> None:
-        self.detection = detect(self.rows)
-        self.phase = RESOLVE
-        res = self.cfg.resolution
-        if res == "none" or not self.detection.inconsistent.any():
-            self._finish_consistent_only()
-            return
-        if res == "trees":
-            self.trees = tree_of_rows(self.rows, self.detection)
-            self.dirty.add("trees")
-        elif res == "max_error_cut":
-            det = self.detection
-            for r in np.flatnonzero(det.inconsistent):
-                a, b = self.rows.ptr[r], self.rows.ptr[r + 1]
-                self.wanted[int(det.component[r])] = self.rows.keys[a:b]
-            for r, k in self._own_reports().items():
-                self.reports.setdefault(r, k)
-            self.dirty.add("reports")
-        else:
-            raise ValueError(f"resolution: expected trees, max_error_cut or none, got {res!r}")
+    def _establish(self) -> None:
+        for j in sorted(self.nbrs):
+            nb = self.nbrs[j]
+            if nb.links is not None or nb.desc is None or nb.status is None or self.robot not in nb.status.have:
+                continue
+            nb.links = local_links(self.robot, self.desc, j, nb.desc, self.cfg.max_dist, self.cfg.ratio)
+            grown = self.rows.add_links(j, nb.links.mine, nb.links.theirs)
+            if grown:
+                self.log.append_rows(grown)
+            theirs = (np.int64(j) << ROBOT_SHIFT) | nb.links.theirs
+            for r, q, e in zip(nb.links.mine.tolist(), theirs.tolist(), nb.links.err.tolist()):
+                self.own_links[r].append((q, e))
+            for r in set(nb.links.mine.tolist()):
+                lk = sorted(self.own_links[r])
+                self.reports.hold(int(self.keys[r]), np.array([q for q, _ in lk], np.int64), np.array([e for _, e in lk]))
+                self._new_reports.add(int(self.keys[r]))
+            self._dirty = True
 
-    def _own_reports(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        det = self.detection
-        out: dict[int, list] = {int(self.keys[r]): ([], []) for r in np.flatnonzero(det.inconsistent)}
-        for j in sorted(self.confirmed):
-            pl = self.links[j]
-            tk = (np.int64(j) << ROBOT_SHIFT) | pl.theirs
-            for r, q, e in zip(pl.mine.tolist(), tk.tolist(), pl.err.tolist()):
-                if det.inconsistent[r]:
-                    out[int(self.keys[r])][0].append(q)
-                    out[int(self.keys[r])][1].append(e)
-        return {k: (np.asarray(v[0], np.int64), np.asarray(v[1], float)) for k, v in out.items()}
+    def _update_views(self) -> None:
+        changed = self._dirty
+        if changed:
+            self._rebuild_views()
+        settled = self._settled()
+        if settled and (changed or not self.settled):
+            for d, pos in self._own_pos.items():
+                self.conf.mark(d, pos)
+        self.settled = settled
+        for j, nb in self.nbrs.items():
+            s = nb.view_status
+            if s is None or not (changed or j in self._fresh) or not self._live(nb):
+                continue
+            for x, d in enumerate(s.views.tolist()):
+                self.conf.merge(d, None if s.done else s.conf_bits[s.conf_ptr[x]:s.conf_ptr[x + 1]])
+        self._fresh.clear()
+        was = self.done
+        if changed or self.conf.grew:
+            self._final = np.array([self.conf.full(v.digest) for v in self.views], dtype=bool)
+            self.conf.grew = False
+            self._cache.clear()
+        self.done = self.settled and bool(self._final.all())
+        if self.done != was:
+            self._cache.clear()
+        if self.done and not was:
+            self.progress.done_tick = self.tick
+        elif was and not self.done:
+            self.progress.withdrawn += 1
 
-    def _tree_peers(self) -> list[int]:
-        return [j for j in sorted(self.confirmed) if len(self.links[j]) and np.any(self.detection.inconsistent[self.links[j].mine])]
+    def _rebuild_views(self) -> None:
+        """Views of the own features from the rows and reports; relay the reports of the
+        inconsistent ones; track the confirmations of the complete ones."""
+        needs = self.cfg.resolution != "none"
+        by_row: dict[tuple, View] = {}
+        own: dict[int, list[int]] = {}
+        views = []
+        new = self._new_reports
+        for r in range(len(self.keys)):
+            mem = self.rows.members(r)
+            key = self.rows.members_tuple(r)
+            v = by_row.get(key)
+            if v is None:
+                v = self._view_cache.get(key)
+                if v is None or (v.inconsistent and needs and new and not new.isdisjoint(key)):
+                    v = make_view(mem, self.reports, needs)
+                by_row[key] = v
+            views.append(v)
+            if v.complete:
+                own.setdefault(v.digest, []).append(int(np.searchsorted(mem, self.keys[r])))
+        self.views = views
+        self.n_inconsistent = sum(v.inconsistent for v in views)
+        prev = self._view_cache
+        for key, v in by_row.items():
+            if v.inconsistent and needs:
+                nbr, relayed = self.reports.nbr, self.relayed
+                for k in (key if key not in prev else new.intersection(key)):
+                    if k in nbr and len(nbr[k]) > relayed.get(k, -1):
+                        relayed[k] = len(nbr[k])
+                        self.log.append_report(k)
+        self.conf.track({v.digest: v for v in by_row.values() if v.complete})
+        self._own_pos = {d: np.array(p, np.int64) for d, p in own.items()}
+        self._view_cache = by_row
+        self._new_reports = set()
+        self._dirty = False
 
-    def _finish_consistent_only(self) -> None:
-        self.labels = self.detection.component.copy()
-        self.kept = {j: np.ones(len(self.links[j]), dtype=bool) for j in self.confirmed}
-        self._done()
-
-    def _resolve(self) -> None:
-        if self.cfg.resolution == "trees":
-            if self.need():
-                return
-            labels = self.detection.component.copy()
-            inc = self.detection.inconsistent
-            labels[inc] = self.trees[inc]
-            for j in sorted(self.confirmed):
-                pl = self.links[j]
-                theirs = self.trees_of.get(j, {})
-                mine_tree = self.trees[pl.mine]
-                their_tree = np.array([theirs.get(q, -1) for q in pl.theirs.tolist()], dtype=np.int64)
-                self.kept[j] = (mine_tree == their_tree) | ~inc[pl.mine]
-            self.labels = labels
-            self._done()
-        else:
-            for members in self.wanted.values():
-                if any(int(k) not in self.reports for k in members):
-                    return
-            labels = self.detection.component.copy()
-            cut_keep: dict[tuple[int, int], bool] = {}
-            for cid, members in self.wanted.items():
-                a, b, e = [], [], []
-                for k in members.tolist():
-                    nbr, err = self.reports[k]
-                    for q, x in zip(nbr.tolist(), err.tolist()):
-                        if k < q:
-                            a.append(k), b.append(q), e.append(x)
-                a, b, e = np.asarray(a, np.int64), np.asarray(b, np.int64), np.asarray(e)
-                keep = max_error_cut(a, b, e)
-                for x, y, kk in zip(a.tolist(), b.tolist(), keep.tolist()):
-                    cut_keep[(x, y)] = kk
-                lab = pieces(members, a[keep], b[keep])
-                for r in np.flatnonzero(self.detection.component == cid):
-                    labels[r] = lab[int(self.keys[r])]
-            for j in sorted(self.confirmed):
-                pl = self.links[j]
-                tk = ((np.int64(j) << ROBOT_SHIFT) | pl.theirs).tolist()
-                mk = self.keys[pl.mine].tolist()
-                self.kept[j] = np.array([cut_keep.get((min(x, y), max(x, y)), True) for x, y in zip(mk, tk)], dtype=bool)
-            self.labels = labels
-            self._done()
-
-    def _done(self) -> None:
-        self.phase = DONE
-        self.done_tick = self.tick
+    def _settled(self) -> bool:
+        """Heard back from the network and finished the exchange with every live neighbour: once
+        true it stays true (a neighbour met later changes the views only through its links)."""
+        if self.settled:
+            return True
+        heard_back = False
+        for nb in self.nbrs.values():
+            if nb.status is not None and self.robot in nb.status.heard:
+                heard_back = True
+            if self._live(nb) and nb.links is None:
+                return False
+        return heard_back
 
     # ------------------------------------------------------------------ outputs
-    def _fresh(self, s: AssocStatus, kind: str) -> bool:
-        return s.tick > self.last_sent.get(kind, -1)
+    def _features_owed(self) -> bool:
+        """At the first step; then when a live neighbour's status, composed after the last
+        broadcast of S_i would have reached it, still lacks S_i (lost, or it was out of range)."""
+        if self.features_sent < 0:
+            return True
+        for nb in self.nbrs.values():
+            s = nb.status
+            if s is not None and self._live(nb) and self.robot not in s.have and nb.arrived_by() >= self.features_sent:
+                return True
+        return False
 
-    def _status(self) -> AssocStatus:
-        comp_ids = np.array(sorted(self.wanted), dtype=np.int64)
-        counts = np.array([sum(int(k) in self.reports for k in self.wanted[c].tolist()) for c in comp_ids.tolist()], dtype=np.int64)
-        done_seen = sorted(j for j, s in self.status_of.items() if s.done)
-        return AssocStatus(robot=self.robot, tick=self.tick, phase=self.phase, have=sorted(self.feats_of),
-                           peers=sorted(self.peers), round=self.round, final=self.final, need=self.need(),
-                           got_from=sorted(self.peer_store), got_round=[self.peer_store[j].have for j in sorted(self.peer_store)],
-                           trees_from=sorted(self.trees_of), comp_ids=comp_ids, comp_counts=counts,
-                           done=self.phase == DONE, done_seen=done_seen, ack_missing=self._ack_missing())
+    def _linked_mask(self, j: int) -> np.ndarray:
+        mask = np.zeros(len(self.keys), bool)
+        mask[self.nbrs[j].links.mine] = True
+        return mask
 
-    def _ack_missing(self) -> list[int]:
-        """Peers whose status has not yet shown that they saw this robot done."""
-        return sorted(j for j in self.peers if (s := self.status_of.get(j)) is None or self.robot not in s.done_seen)
+    def _update_msg(self, lo: int, hi: int, feats: np.ndarray | None = None, to: str | None = None) -> AssocUpdate:
+        f, k, reps = self.log.entries(lo, hi, feats)
+        nbr = [self.reports.nbr[x] for x in reps]
+        err = [self.reports.err[x] for x in reps]
+        return AssocUpdate(to=to, robot=self.robot, tick=self.tick, lo=lo, hi=hi, feats=f, keys=k,
+                           rkeys=np.asarray(reps, np.int64), rptr=np.concatenate([[0], np.cumsum([len(x) for x in nbr])]).astype(np.int64),
+                           rnbr=np.concatenate(nbr).astype(np.int64) if nbr else np.zeros(0, np.int64),
+                           rerr=np.concatenate(err).astype(float) if err else np.zeros(0))
 
     def quiet(self) -> bool:
-        """Done, and every peer has been seen done and has seen this robot done."""
-        if self.phase != DONE:
+        """Done, no exchange under way with a live neighbour, and every live peer says done and
+        holds this robot's whole log."""
+        if not self.done:
             return False
-        for j in self.peers:
-            s = self.status_of.get(j)
-            if s is None or not s.done or self.robot not in s.done_seen:
+        for nb in self.nbrs.values():
+            if not self._live(nb):
+                continue
+            if nb.links is None:
                 return False
-        return self.peers <= self.told_done
+            s = nb.status
+            if s is None or not s.done or self.robot not in s.have or nb.log_have_of(self.robot) < self.log.version:
+                return False
+        return True
+
+    def _status(self, beacon: bool) -> AssocStatus:
+        live = sorted(j for j, nb in self.nbrs.items() if self._live(nb))
+        peers = sorted(j for j, nb in self.nbrs.items() if nb.links is not None)
+        logs = sorted(j for j, nb in self.nbrs.items() if nb.log_have > 0)
+        views = np.zeros(0, np.int64)
+        ptr = np.zeros(1, np.int64)
+        bits = np.zeros(0, np.uint8)
+        if not beacon:
+            ds = sorted({v.digest for v in self.views if v.complete and len(v.members) > 1})
+            views = np.asarray(ds, np.int64)
+            if not self.done and ds:
+                packed = [self.conf.packed(d) for d in ds]
+                ptr = np.concatenate([[0], np.cumsum([len(p) for p in packed])]).astype(np.int64)
+                bits = np.concatenate(packed)
+            else:
+                ptr = np.zeros(len(ds) + 1, np.int64)
+        return AssocStatus(robot=self.robot, tick=self.tick, settled=self.settled, done=self.done,
+                           heard=live,
+                           have=sorted(j for j, nb in self.nbrs.items() if nb.desc is not None), peers=peers,
+                           log_from=logs, log_have=[self.nbrs[j].log_have for j in logs],
+                           views=views, conf_ptr=ptr, conf_bits=bits)
 
     def _outbox(self) -> list:
         out: list = []
-        fresh = [s for j, s in sorted(self.status_of.items())]
-        if self.phase == EXCHANGE:
-            want = "features" in self.dirty or any(
-                s.phase == EXCHANGE and self.robot not in s.have and self._fresh(s, "features") for s in fresh)
-            if want and self.desc is not None:
-                out.append(AssocFeatures(robot=self.robot, tick=self.tick, desc=self.desc))
-                self.last_sent["features"] = self.tick
-        if self.store is not None:
-            lo, asked = self.sent_round, False
-            for s in fresh:
-                if s.robot in self.peers and s.phase == PROPAGATE and self._fresh(s, "rows") and self.robot in s.need:
-                    got = dict(zip(s.got_from, s.got_round)).get(self.robot, -1)
-                    lo, asked = min(lo, got), True   # a gap, or only the final flag was lost
-            if "rows" in self.dirty or asked:
-                linked = np.zeros(len(self.keys), dtype=bool)
-                for j in self.peers:
-                    linked[self.links[j].mine] = True
-                f, k, d = self.store.since(lo)
-                sel = linked[f]
-                out.append(AssocRows(robot=self.robot, tick=self.tick, lo=lo, round=self.round, final=self.final,
-                                     peers=sorted(self.peers), feats=f[sel].astype(np.int32), keys=k[sel],
-                                     dist=d[sel].astype(np.int16)))
-                self.sent_round = self.round
-                self.last_sent["rows"] = self.tick
-        if self.trees is not None:
-            want = "trees" in self.dirty or any(
-                s.robot in self.peers and self.robot not in s.trees_from and s.phase == RESOLVE and self._fresh(s, "trees") for s in fresh)
-            if want:
-                linked = np.unique(np.concatenate([self.links[j].mine for j in sorted(self.confirmed)] or [np.zeros(0, np.int64)]))
-                out.append(AssocTrees(robot=self.robot, tick=self.tick, feats=linked, tree=self.trees[linked]))
-                self.last_sent["trees"] = self.tick
-        if self.wanted or self.sent_reports or "reports" in self.dirty and self.phase >= RESOLVE:
-            out.extend(self._reports_out(fresh))
-        if not self.quiet() or any(s.robot in self.peers and (self.robot not in s.done_seen or self.robot in s.ack_missing)
-                                   and self._fresh(s, "status") for s in fresh):
-            st = self._status()
-            out.append(st)
-            self.last_sent["status"] = self.tick
-            if st.done:
-                self.told_done = set(st.done_seen)
-        self.dirty.clear()
-        return out
-
-    def _relevant_reports(self) -> set[int]:
-        keys: set[int] = set()
-        for members in self.wanted.values():
-            keys.update(int(k) for k in members.tolist() if int(k) in self.reports)
-        return keys
-
-    def _reports_out(self, fresh: list[AssocStatus]) -> list:
-        if self.phase < RESOLVE or self.cfg.resolution != "max_error_cut":
-            return []
-        relevant = self._relevant_reports()
-        behind = False
-        mine = {c: sum(int(k) in self.reports for k in m.tolist()) for c, m in self.wanted.items()}
-        for s in fresh:
-            if s.robot not in self.peers or not self._fresh(s, "reports") or s.phase < RESOLVE:
+        if self._features_owed() and self.desc is not None:
+            out.append(AssocFeatures(robot=self.robot, tick=self.tick, desc=self.desc))
+            self.features_sent = self.tick
+        if self.log.close():
+            lo, hi = self.log.broadcast(self.tick)
+            out.append(self._update_msg(lo, hi))
+        for j in sorted(self.nbrs):
+            nb = self.nbrs[j]
+            if nb.links is None or nb.status is None or not self._live(nb):
                 continue
-            theirs = dict(zip(s.comp_ids.tolist(), s.comp_counts.tolist()))
-            if any(c in theirs and theirs[c] < mine[c] for c in mine):
-                behind = True
-        send = relevant if behind else relevant - self.sent_reports
-        if not send:
-            return []
-        ks = sorted(send)
-        nbr = [self.reports[k][0] for k in ks]
-        err = [self.reports[k][1] for k in ks]
-        ptr = np.concatenate([[0], np.cumsum([len(x) for x in nbr])]).astype(np.int64)
-        self.sent_reports |= send
-        self.last_sent["reports"] = self.tick
-        return [AssocReports(robot=self.robot, tick=self.tick, keys=np.asarray(ks, np.int64), ptr=ptr,
-                             nbr=np.concatenate(nbr).astype(np.int64) if nbr else np.zeros(0, np.int64),
-                             err=np.concatenate(err).astype(float) if err else np.zeros(0))]
+            upto = nb.arrived_by()
+            have = nb.log_have_of(self.robot)
+            if have < self.log.expected(j, upto) and upto >= self.log.last_catch_up(j) and have < self.log.version:
+                out.append(self._update_msg(have, self.log.version, self._linked_mask(j), to=nb.agent or None))
+                self.log.catch_up(j, self.tick)
+        quiet = not out and self.quiet()
+        if not quiet or self.tick - self.status_sent >= self.cfg.hello_every:
+            out.append(self._status(beacon=quiet))
+            self.status_sent = self.tick
+        self.progress.messages += len(out)
+        return out
 
     # ------------------------------------------------------------------ the step
     def step(self, inbox: list) -> list:
-        """Advance one tick with the messages received; returns the messages to broadcast."""
+        """Advance one tick with the messages received; returns the messages to send."""
         if self.desc is None:
             raise RuntimeError("AssociationNode.step before set_features")
         self.tick += 1
         self._receive(inbox)
-        if self.phase == EXCHANGE and self.tick > self.cfg.exchange_steps:
-            self._freeze()
-        elif self.phase == PROPAGATE:
-            self._propagate()
-        if self.phase == RESOLVE:
-            self._resolve()
+        self._establish()
+        if self.log.pending_rows:
+            self.progress.rounds += 1
+        self._update_views()
         return self._outbox()
 
     # ------------------------------------------------------------------ results
+    @property
+    def phase(self) -> int:
+        """DISCOVER (not settled), PROPAGATE, RESOLVE (a component waits for link reports), DONE."""
+        if self.done:
+            return DONE
+        if not self.settled:
+            return DISCOVER
+        return RESOLVE if any(not v.complete for v in self.views) else PROPAGATE
+
+    @property
+    def peers(self) -> set[int]:
+        """Association neighbours: robots whose pair with this one is established."""
+        return {j for j, nb in self.nbrs.items() if nb.links is not None}
+
+    def resolution(self, v: View) -> Resolution:
+        res = self.resolved.get(v.digest)
+        if res is None:
+            res = self.resolved[v.digest] = resolve(v, self.reports, self.cfg.resolution)
+        return res
+
+    def final(self) -> np.ndarray:
+        """Per own feature: is its label final (its view confirmed by every member)."""
+        return self._final
+
+    def own_labels(self) -> OwnLabels:
+        """Global labels of the own features (-1 while not final); see :class:`OwnLabels`."""
+        if "labels" in self._cache:
+            return self._cache["labels"]
+        fin = self.final()
+        lab = np.full(len(self.keys), -1, np.int64)
+        for r in np.flatnonzero(fin).tolist():
+            lab[r] = self.resolution(self.views[r]).labels[int(self.keys[r])]
+        out = self._cache["labels"] = OwnLabels(lab, fin.copy(), self.done)
+        return out
+
+    def component(self, r: int) -> np.ndarray:
+        """Sorted keys of the current row of own feature r."""
+        return self.rows.members(r)
+
+    def waiting(self) -> list[int]:
+        """Robots this one waits for: live neighbours with the exchange unfinished and owners of
+        members that have not confirmed a view."""
+        if self.done:
+            return []
+        out = {j for j, nb in self.nbrs.items() if self._live(nb) and nb.links is None}
+        for v in self.views:
+            if not v.complete:
+                out.update((v.members >> ROBOT_SHIFT).tolist())
+            elif not self.conf.full(v.digest):
+                s = self.conf.sets[v.digest]
+                out.update((v.members[~s] >> ROBOT_SHIFT).tolist())
+        out.discard(self.robot)
+        return sorted(out)
+
     def link_list(self) -> list[tuple[int, int, float, bool]]:
-        """Own links as (own key, neighbour key, error, kept) for evaluation."""
+        """Own links as (own key, neighbour key, error, kept) for evaluation; kept is the
+        resolution's decision where the view is final, True elsewhere."""
+        if "links" in self._cache:
+            return self._cache["links"]
+        fin = self.final()
         out = []
-        for j in sorted(self.confirmed):
-            pl = self.links[j]
-            kept = self.kept.get(j, np.ones(len(pl), bool))
-            for r, q, e, k in zip(pl.mine.tolist(), pl.theirs.tolist(), pl.err.tolist(), kept.tolist()):
-                out.append((int(self.keys[r]), int((j << ROBOT_SHIFT) | q), float(e), bool(k)))
+        for j in sorted(self.peers):
+            pl = self.nbrs[j].links
+            for r, q, e in zip(pl.mine.tolist(), pl.theirs.tolist(), pl.err.tolist()):
+                a, b = int(self.keys[r]), int((j << ROBOT_SHIFT) | q)
+                kept = True
+                if fin[r]:
+                    kept = (min(a, b), max(a, b)) not in self.resolution(self.views[r]).erased
+                out.append((a, b, float(e), kept))
+        self._cache["links"] = out
         return out

@@ -1,185 +1,175 @@
-"""Propagation of local associations: rows of the powers of the adjacency matrix.
+"""Propagation of local associations: rows of the powers of the adjacency matrix, asynchronously.
 
 Source: 000_591438af36df7527.txt, "Distributed Data Association" ("Formal. Distributed
 computation of the powers of the adjacency matrix: each robot maintains A^t, i.e. the rows of
 the adjacency matrix power associated to its own features, and updates them using data from its
 neighbors").
 
-With A_ii = I, the sparsity pattern of A^t is "joined by a path of at most t links", and
+With A_ii = I the sparsity pattern of A^t is "joined by a path of at most t links", and
 
     A^{t+1} = A A^t   =>   [A^{t+1}]_i = sum_{j in N_i u {i}} A_ij [A^t]_j          (rows of i)
 
-so robot i updates its rows from its own rows (A_ii = I) and the rows of its neighbours'
-features that are linked to its own (A_ij, j in N_i). We keep the pattern (the boolean
-semiring), which is all detection needs (the integer entries count walks and grow without bound),
-and label every non-zero entry with the round at which it appeared: the hop distance d(r, s) in
-the association graph (exact breadth-first distance, by induction on t). Row r at round t is
-then {s : d(r, s) <= t}, and a neighbour that is one round behind can still read the round it
-needs (the entries with d <= t). The update in this form is
+We keep the pattern (the boolean semiring), which is all detection needs. Robot i applies the
+update as soon as a neighbour's rows arrive instead of in lockstep rounds:
 
-    d_{t+1}(r, s) = min( d_t(r, s), 1 + min_{q linked to r} d_t(q, s) ),  d_0(r, r) = 0,
+    row(r) <- {r}  u  U_{q linked to r} row(q)       (row(q): the latest received from q's owner)
 
-and since an entry never changes once it exists, round t+1 only needs the neighbours' *layer*
-t (entries at distance exactly t): s enters row r at t+1 iff it is not yet in row r and some
-linked q has d(q, s) = t (:func:`advance`). Robots therefore send each entry once (a layer per
-round, :class:`RowStore` keeps them) and resend only to fill a gap a peer reports.
+Rows only grow and links only appear (a pair, once established, is never dropped), so this is a
+monotone map on a finite lattice: whatever the delays, losses, repetitions and the order of the
+messages, once every growth has been delivered the rows are the connected components of the
+association graph. Without latency and loss robot i merges its neighbours' rows of the previous
+tick, so after t ticks row(r) holds the features within t links: one power of A per tick, as in
+the slides. A row says nothing about whether it is complete; that is views.py (confirmation).
 
-Termination (per feature, hence per robot): the layers {s : d(r, s) = t} of a connected
-component are contiguous, so if round t+1 adds nothing to row r, row r already holds its whole
-component. A robot is done propagating when a round adds nothing to any of its rows; it needs at
-most 1 + (the largest eccentricity of its features) rounds, which is at most 1 + the diameter of
-the association graph (every link joins one-hop neighbours of the communication graph, so this is
-also at least the number of communication hops the component spans).
+Update log (:class:`UpdateLog`): every growth of an own row (own feature f now reaches key k)
+and every link report the robot relays is appended under a version number (one per tick with
+news). The log goes out as broadcast deltas (versions lo < v <= hi). A receiver holds a sender's
+log "up to have" when it has received deltas with no gap (a delta with lo <= have raises have to
+hi) and says so in its status; a sender that sees a peer's status echo a tick by which it had
+sent version v while the peer holds less sends the missing part to that peer alone (only the
+entries of the features linked to it, and the reports). Entries are idempotent (set union,
+longest report), so duplicates and out-of-order deltas are harmless.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import bisect
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.multi.association.labels import ROBOT_SHIFT
 
-@dataclass(frozen=True, eq=False)
+
 class Rows:
-    """Rows of A^t for a set of features, CSR-like: row ``r`` (feature ``feats[r]`` of its owner)
-    holds keys ``keys[ptr[r]:ptr[r+1]]`` (sorted) at hop distances ``dist[...]``."""
+    """Own rows (a set of keys per own feature) and the rows received from other robots (their
+    feature index -> set of keys), with the links that join them (pair established)."""
 
-    feats: np.ndarray
-    ptr: np.ndarray
-    keys: np.ndarray
-    dist: np.ndarray
+    def __init__(self, keys: np.ndarray) -> None:
+        self.keys = np.asarray(keys, np.int64)
+        self.own: list[set[int]] = [{int(k)} for k in self.keys.tolist()]
+        self.peer: dict[int, dict[int, set[int]]] = {}
+        self.linked: dict[int, dict[int, list[int]]] = {}   # robot j -> its feature q -> own features
+        self.reached: set[int] = set(self.keys.tolist())     # union of the own rows
+        self._sorted: list[np.ndarray] = [self.keys[r:r + 1] for r in range(len(self.keys))]
+        self._tuple: list[tuple[int, ...] | None] = [None] * len(self.keys)
 
-    @staticmethod
-    def identity(keys: np.ndarray) -> "Rows":
-        """Round 0: A^0 = I, each feature reaches itself at distance 0."""
-        m = len(keys)
-        return Rows(np.arange(m, dtype=np.int64), np.arange(m + 1, dtype=np.int64),
-                    np.asarray(keys, dtype=np.int64).copy(), np.zeros(m, dtype=np.int32))
+    def members(self, r: int) -> np.ndarray:
+        """Sorted keys of own feature r's row (a row only grows: its size names it)."""
+        if len(self._sorted[r]) != len(self.own[r]):
+            self._sorted[r] = np.array(sorted(self.own[r]), dtype=np.int64)
+            self._tuple[r] = None
+        return self._sorted[r]
 
-    def row(self, r: int) -> tuple[np.ndarray, np.ndarray]:
-        a, b = self.ptr[r], self.ptr[r + 1]
-        return self.keys[a:b], self.dist[a:b]
+    def members_tuple(self, r: int) -> tuple[int, ...]:
+        """The same as a tuple (hashable)."""
+        mem = self.members(r)
+        t = self._tuple[r]
+        if t is None:
+            t = self._tuple[r] = tuple(mem.tolist())
+        return t
 
-    def __len__(self) -> int:
-        return int(len(self.feats))
+    def _grow(self, mine: list[int], keys: set[int] | list[int]) -> list[tuple[int, int]]:
+        out = []
+        for r in mine:
+            row = self.own[r]
+            for k in keys:
+                if k not in row:
+                    row.add(k)
+                    self.reached.add(k)
+                    out.append((r, k))
+        return out
 
-    @property
-    def nnz(self) -> int:
-        return int(len(self.keys))
+    def add_links(self, j: int, mine: np.ndarray, theirs: np.ndarray) -> list[tuple[int, int]]:
+        """Pair (i, j) established with links A_ij; returns the new own entries (r, key)."""
+        lk = self.linked.setdefault(j, {})
+        got = self.peer.get(j, {})
+        out = []
+        for r, q in zip(np.asarray(mine).tolist(), np.asarray(theirs).tolist()):
+            lk.setdefault(q, []).append(r)
+            out += self._grow([r], [(j << ROBOT_SHIFT) | q, *sorted(got.get(q, ()))])
+        return out
 
-    def select(self, feats: np.ndarray) -> "Rows":
-        """The rows of features ``feats`` (a subset of ``self.feats``)."""
-        pos = np.searchsorted(self.feats, feats)
-        flat, owner = segments(self.ptr, pos)
-        counts = np.bincount(owner, minlength=len(pos))
-        return Rows(np.asarray(feats, np.int64), np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
-                    self.keys[flat], self.dist[flat])
-
-
-def segments(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices of the entries of ``rows`` (into keys/dist) and the position in ``rows``
-    each entry came from."""
-    rows = np.asarray(rows, dtype=np.int64)
-    starts = ptr[rows]
-    lens = ptr[rows + 1] - starts
-    owner = np.repeat(np.arange(len(rows)), lens)
-    first = np.cumsum(lens) - lens
-    offs = np.arange(int(lens.sum())) - np.repeat(first, lens)
-    return starts[owner] + offs, owner
-
-
-def merge_min(owner: np.ndarray, keys: np.ndarray, dist: np.ndarray, n_rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Group (owner, key) pairs keeping the smallest distance; returns ptr, keys, dist sorted by
-    owner then key."""
-    order = np.lexsort((dist, keys, owner))
-    o, k, d = owner[order], keys[order], dist[order]
-    first = np.ones(len(o), dtype=bool)
-    first[1:] = (o[1:] != o[:-1]) | (k[1:] != k[:-1])
-    o, k, d = o[first], k[first], d[first]
-    ptr = np.concatenate([[0], np.cumsum(np.bincount(o, minlength=n_rows))]).astype(np.int64)
-    return ptr, k, d
-
-
-class RowStore:
-    """Rows of A^t for a set of features, grown layer by layer: entries (feat, key, dist) with
-    dist the hop distance, each entry stored once (the round it appeared). ``have`` is the last
-    complete round held, ``final`` whether the owner's rows have stopped growing."""
-
-    def __init__(self, track: bool = False) -> None:
-        self.track = track                   # keep sorted codes (own rows: membership tests)
-        self.feat = np.zeros(0, np.int64)
-        self.key = np.zeros(0, np.int64)
-        self.dist = np.zeros(0, np.int32)
-        self.codes = np.zeros(0, np.int64)   # sorted feat << 32 | key, for membership
-        self.have = -1
-        self.final = False
-
-    def add(self, feat: np.ndarray, key: np.ndarray, dist: np.ndarray, upto: int) -> None:
-        """Append entries (all with dist > self.have) and mark rounds up to ``upto`` complete."""
-        self.feat = np.concatenate([self.feat, np.asarray(feat, np.int64)])
-        self.key = np.concatenate([self.key, np.asarray(key, np.int64)])
-        self.dist = np.concatenate([self.dist, np.asarray(dist, np.int32)])
-        if self.track:
-            codes = (np.asarray(feat, np.int64) << 32) | np.asarray(key, np.int64)
-            self.codes = np.sort(np.concatenate([self.codes, codes]))  # new entries are never held yet
-        self.have = upto
-
-    def since(self, lo: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Entries with dist > lo."""
-        m = self.dist > lo
-        return self.feat[m], self.key[m], self.dist[m]
-
-    def layer(self, t: int) -> tuple[np.ndarray, np.ndarray]:
-        """(feat, key) of the entries at distance exactly t."""
-        m = self.dist == t
-        return self.feat[m], self.key[m]
-
-    def ready_for(self, t: int) -> bool:
-        """Does this store hold the owner's rows at round t (entries with dist <= t)?"""
-        return self.have >= t or self.final
-
-    def rows(self, m: int) -> Rows:
-        """CSR rows of features 0..m-1 (sorted by key)."""
-        ptr, k, d = merge_min(self.feat, self.key, self.dist, m)
-        return Rows(np.arange(m, dtype=np.int64), ptr, k, d)
+    def receive(self, j: int, feats: np.ndarray, keys: np.ndarray) -> list[tuple[int, int]]:
+        """Store robot j's row entries (its feature feats[e] reaches keys[e]); returns the new own
+        entries they give through the links to j."""
+        rows = self.peer.setdefault(j, {})
+        lk = self.linked.get(j, {})
+        out = []
+        for q, k in zip(np.asarray(feats).tolist(), np.asarray(keys).tolist()):
+            row = rows.setdefault(q, set())
+            if k in row:
+                continue
+            row.add(k)
+            if q in lk:
+                out += self._grow(lk[q], [k])
+        return out
 
 
-def advance(own: RowStore, t: int, links: dict[int, tuple[np.ndarray, np.ndarray]],
-            peers: dict[int, RowStore]) -> tuple[np.ndarray, np.ndarray]:
-    """New layer of own rows at distance t+1 (own rows complete up to t).
+@dataclass
+class UpdateLog:
+    """The versioned log of a robot's row growths and relayed reports (module docstring)."""
 
-    d(r, s) = t + 1 exactly when s is not within t of r and some q linked to r (A_ij, j a
-    neighbour) has d(q, s) = t, so only the neighbours' layer t is read.
-    ``links[j] = (mine, theirs)``; ``peers[j]`` holds j's rows at round >= t.
-    """
-    rs, ss = [], []
-    for j, (mine, theirs) in links.items():
-        if len(mine) == 0:
-            continue
-        q, s = peers[j].layer(t)
-        if len(q) == 0:
-            continue
-        order = np.argsort(theirs, kind="stable")
-        th, mi = theirs[order], mine[order]
-        lo = np.searchsorted(th, q, "left")
-        hi = np.searchsorted(th, q, "right")
-        flat, which = _ranges(lo, hi)
-        rs.append(mi[flat])
-        ss.append(s[which])
-    if not rs:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    r = np.concatenate(rs)
-    s = np.concatenate(ss)
-    codes = np.unique((r << 32) | s)
-    pos = np.searchsorted(own.codes, codes)
-    held = (pos < len(own.codes)) & (own.codes[np.minimum(pos, len(own.codes) - 1)] == codes)
-    codes = codes[~held]
-    return codes >> 32, codes & 0xFFFFFFFF
+    version: int = 0
+    sent: int = 0                                   # last version broadcast
+    batches: list[tuple[list[tuple[int, int]], list[int]]] = field(default_factory=list)
+    pending_rows: list[tuple[int, int]] = field(default_factory=list)
+    pending_reports: list[int] = field(default_factory=list)
+    hist_ticks: list[int] = field(default_factory=list)   # ticks of the broadcasts ...
+    hist_hi: list[int] = field(default_factory=list)      # ... and the version each reached
+    to_ticks: dict[int, list[int]] = field(default_factory=dict)   # per peer: catch-up ticks ...
+    to_hi: dict[int, list[int]] = field(default_factory=dict)      # ... and versions
 
+    def append_rows(self, entries: list[tuple[int, int]]) -> None:
+        self.pending_rows.extend(entries)
 
-def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices of the ranges [lo_i, hi_i) and the range each came from."""
-    lens = hi - lo
-    which = np.repeat(np.arange(len(lo)), lens)
-    first = np.cumsum(lens) - lens
-    return lo[which] + np.arange(int(lens.sum())) - first[which], which
+    def append_report(self, key: int) -> None:
+        self.pending_reports.append(key)
+
+    def close(self) -> bool:
+        """Seal this tick's news as one version; True when there was any."""
+        if not self.pending_rows and not self.pending_reports:
+            return False
+        self.batches.append((self.pending_rows, self.pending_reports))
+        self.pending_rows, self.pending_reports = [], []
+        self.version += 1
+        return True
+
+    def entries(self, lo: int, hi: int, feats: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list[int]]:
+        """(own features, keys, report keys) of versions lo < v <= hi; ``feats`` (bool mask over
+        own features) keeps only the row entries of those features."""
+        rows = [e for b in self.batches[lo:hi] for e in b[0]]
+        reps = sorted({k for b in self.batches[lo:hi] for k in b[1]})
+        f = np.array([e[0] for e in rows], dtype=np.int32)
+        k = np.array([e[1] for e in rows], dtype=np.int64)
+        if feats is not None and len(f):
+            keep = feats[f]
+            f, k = f[keep], k[keep]
+        return f, k, reps
+
+    def broadcast(self, tick: int) -> tuple[int, int]:
+        lo, self.sent = self.sent, self.version
+        self.hist_ticks.append(tick)
+        self.hist_hi.append(self.version)
+        return lo, self.version
+
+    def catch_up(self, j: int, tick: int) -> None:
+        self.to_ticks.setdefault(j, []).append(tick)
+        self.to_hi.setdefault(j, []).append(self.version)
+
+    def expected(self, j: int, tick: int) -> int:
+        """Highest version sent to peer j (broadcast or to it) at ticks <= ``tick``."""
+        best = 0
+        n = bisect.bisect_right(self.hist_ticks, tick)
+        if n:
+            best = self.hist_hi[n - 1]
+        ts = self.to_ticks.get(j)
+        if ts:
+            n = bisect.bisect_right(ts, tick)
+            if n:
+                best = max(best, self.to_hi[j][n - 1])
+        return best
+
+    def last_catch_up(self, j: int) -> int:
+        ts = self.to_ticks.get(j)
+        return ts[-1] if ts else -1

@@ -12,47 +12,18 @@ every feature not yet in a tree that receives requests from features that joined
 joins one of those trees (we take the smallest root key: "it selects one of the trees"), and
 every link whose two ends end up in different trees is erased.
 
-Distributed form used by the robots (:func:`tree_of_rows`). Claim: with that selection rule a
-feature q joins the tree of the root rho minimising (d(rho, q), key(rho)), d the hop distance
-of the association graph. Proof by induction on d* = min_rho d(rho, q): q joins at round d*,
-from requests of its linked features p with min_rho d(rho, p) = d* - 1, each of which (by
-induction) is in the tree of the smallest root key among the roots at distance d* - 1 from p;
-the union over those p is exactly the set of roots at distance d* from q, so the smallest key
-over the requests is the smallest key over the roots nearest to q. The propagated rows already
-hold d(r, rho) for every root rho of the component (detection.py), so each robot assigns its own
-features with no further messages, and then needs only the tree of each linked neighbour feature
-(one exchange) to erase the links between different trees; both ends of a link compute the same
-decision. Every tree holds exactly one feature of each robot it meets (roots are all the features
-of robots with two or more in the component, and each tree has one root), so the result is
-consistent; tests check it against :func:`grow_trees` exactly.
+Distributed form: under latency, loss and switching links a literal distributed growth would
+pick trees by message arrival order. Instead the robots of an inconsistent component gather its
+links (the link reports of views.py, also used by the maximum error cut) and each runs
+:func:`grow_trees` on them: the trees of the synchronous algorithm, the same at every robot
+whatever the timing. Every tree holds exactly one feature of each robot it meets (roots are all
+the features of robots with two or more in the component, and each tree has one root), so the
+result is consistent.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-
-import numpy as np
-
-from agents.multi.association.detection import Detection
-from agents.multi.association.propagation import Rows
-
-
-def tree_of_rows(rows: Rows, det: Detection) -> np.ndarray:
-    """Root key of the tree of each own feature (-1 for features of consistent components)."""
-    out = np.full(len(rows), -1, dtype=np.int64)
-    for r in np.flatnonzero(det.inconsistent):
-        keys, dist = rows.row(int(r))
-        roots = det.conflicts(int(r))
-        pos = np.searchsorted(keys, roots)
-        d = dist[pos]
-        best = np.lexsort((roots, d))[0]
-        out[r] = roots[best]
-    return out
-
-
-def keep_link(tree_mine: int, tree_theirs: int) -> bool:
-    """A link survives when both ends are in the same tree (or both in consistent components)."""
-    return tree_mine == tree_theirs
 
 
 def grow_trees(links: list[tuple[int, int]], roots: set[int], nodes: set[int]) -> tuple[dict[int, int], set[tuple[int, int]]]:
