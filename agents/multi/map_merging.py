@@ -15,7 +15,8 @@ slides give no frame of their own); :func:`to_common` is the one conversion, bod
    matched by descriptor (mutual nearest neighbour, same row within ``epipolar_px``), triangulated
    in the rig's mid frame, moved to the body frame by the mount. Descriptors are the left ones.
 2. Data association of the local maps' descriptors: the ``data_association`` protocol
-   (agents/multi/association), which gives every landmark a global label.
+   (agents/multi/association: correct under latency, loss and switching links), which gives
+   every landmark a global label once it is final.
 3. Relative orientation from the two mutual position measurements (derivation): with
    z_ij = R(theta_i)^T (p_j - p_i) and z_ji = R(theta_j)^T (p_i - p_j),
    R(theta_j) z_ji = -R(theta_i) z_ij, so theta_j + atan2(z_ji) = theta_i + atan2(z_ij) + pi:
@@ -28,8 +29,11 @@ slides give no frame of their own); :func:`to_common` is the one conversion, bod
    On a connected graph the grounded Laplacian's Jacobi iteration converges to the weighted
    least-squares solution; measurements are averaged over the ticks (the robots stand still).
 5. Merging: each robot moves its local map into the common frame with its current estimate and
-   floods (label, point) lists; the merged map is the mean per label of the latest lists of all
-   robots. Iteration k of the merged map is the k-th localization step after association.
+   floods (label, point) lists of its landmarks whose label is final (a label withdrawn by news
+   leaves the list until it is final again); the merged map is the mean per label of the latest
+   lists of all robots (a lost list is replaced by the next one). Localization and merging start
+   when the robot's association is first done: iteration k of the merged map is the k-th
+   localization step after association.
 """
 
 from __future__ import annotations

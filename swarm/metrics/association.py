@@ -11,10 +11,10 @@ Pairwise scores over pairs of features of different robots, at every step, on th
 * precision = share of same-label pairs that see the same landmark; NaN when no pair is
   predicted (nothing was associated: the summary shows nan, not 1);
 * recall = share of same-landmark pairs that got the same label;
-* recall against the graph's ceiling = the same true positives over the same-landmark pairs
-  that the communication graph allowed: the two robots are joined by a path of robots that all
-  see the landmark, each consecutive two having been in range at some step of the run (the
-  pairs a perfect matcher could associate through the propagation).
+* recall against the graph's ceiling = share of the same-landmark pairs that the communication
+  graph allowed (the two robots are joined by a path of robots that all see the landmark, each
+  consecutive two having been in range at some step of the run: the pairs a perfect matcher
+  could associate through the propagation) that got the same label.
 
 Costs: association peers per robot, predicted pairs, propagation rounds, ticks until every robot
 is done, and messages and bytes (codec size) of the association messages sent per robot.
@@ -89,38 +89,26 @@ def pair_scores(labels: list[np.ndarray], ids: list[np.ndarray]) -> tuple[float,
     return (tp / pred if pred else float("nan")), (tp / true if true else float("nan"))
 
 
-def ceiling_pairs(ids: list[np.ndarray], n_feats: list[int], edges: set[tuple[int, int]]) -> int:
-    """Same-landmark feature pairs whose robots are joined by robots that all see the landmark
-    and were in range (``edges``, i < j) at some step."""
-    seen: dict[int, dict[int, int]] = {}
+def sighting_ids(ids: list[np.ndarray], n_feats: list[int], edges: set[tuple[int, int]]) -> list[np.ndarray]:
+    """Per robot, per feature: an id shared by the features of one landmark whose robots are
+    joined by robots that all see it and were in range (``edges``, i < j) at some step."""
+    seen: dict[int, list[int]] = {}
     for r, (t, m) in enumerate(zip(ids, n_feats)):
-        for x in np.asarray(t[:m]).tolist():
-            d = seen.setdefault(int(x), {})
-            d[r] = d.get(r, 0) + 1
-    tot = 0
-    for per in seen.values():
-        if len(per) < 2:
-            continue
-        parent = {r: r for r in per}
+        for x in set(np.asarray(t[:m]).tolist()):
+            seen.setdefault(int(x), []).append(r)
+    gid: dict[tuple[int, int], int] = {}
+    for t, robots in seen.items():
+        for g in sighting_groups(robots, edges):
+            n = len(gid)
+            for r in g:
+                gid[(t, r)] = n
+    return [np.array([gid[(int(x), r)] for x in np.asarray(t[:m]).tolist()], np.int64) for r, (t, m) in enumerate(zip(ids, n_feats))]
 
-        def find(x: int) -> int:
-            while parent[x] != x:
-                parent[x] = parent[parent[x]]
-                x = parent[x]
-            return x
 
-        rs = sorted(per)
-        for a in range(len(rs)):
-            for b in range(a + 1, len(rs)):
-                if (rs[a], rs[b]) in edges:
-                    parent[find(rs[a])] = find(rs[b])
-        groups: dict[int, list[int]] = {}
-        for r in rs:
-            groups.setdefault(find(r), []).append(per[r])
-        for cs in groups.values():
-            s = sum(cs)
-            tot += (s * s - sum(c * c for c in cs)) // 2
-    return tot
+def ceiling_pairs(ids: list[np.ndarray], n_feats: list[int], edges: set[tuple[int, int]]) -> int:
+    """Same-landmark feature pairs that the communication graph allowed (:func:`sighting_ids`)."""
+    sid = sighting_ids(ids, n_feats, edges)
+    return cross_pairs(np.concatenate(sid), np.concatenate([np.full(len(x), r) for r, x in enumerate(sid)]))
 
 
 def _scores(ctx: MetricContext) -> dict[str, float]:
@@ -137,12 +125,15 @@ def _scores(ctx: MetricContext) -> dict[str, float]:
         sig = (b"".join(l.tobytes() for l in labels), len(edges))
         if st.get("sig") != sig:
             tp, pred, true = pair_counts(labels, st["ids"])
-            if len(edges) != before or "ceil" not in st:
-                st["ceil"] = ceiling_pairs(st["ids"], [len(l) for l in labels], edges)
-            ceil = st["ceil"]
+            if len(edges) != before or "sight" not in st:
+                st["sight"] = np.concatenate(sighting_ids(st["ids"], [len(l) for l in labels], edges))
+            lab, _, rob = _flat(labels, st["ids"])
+            sight = st["sight"]
+            ceil = cross_pairs(sight, rob)
+            tp_in = cross_pairs(np.unique(np.stack([lab, sight], 1), axis=0, return_inverse=True)[1].ravel(), rob) if len(lab) else 0
             st["sig"], st["last"] = sig, {"precision": tp / pred if pred else float("nan"),
                                           "recall": tp / true if true else float("nan"),
-                                          "ceiling": tp / ceil if ceil else float("nan"), "pred": float(pred)}
+                                          "ceiling": tp_in / ceil if ceil else float("nan"), "pred": float(pred)}
         sc = st["last"]
     st["k"], st["scores"] = ctx.k, sc
     return sc

@@ -32,7 +32,7 @@ def check_against_oracle(inst: Instance, cfg: NodeConfig, run, pairs=None) -> or
     for k, c in o.component_of.items():
         members_of.setdefault(c, set()).add(k)
     for nd in run.nodes:
-        assert nd.done and nd.final().all()
+        assert nd.done and nd.final.all()
         for r, k in enumerate(nd.keys.tolist()):
             comp = nd.component(r)
             cid = o.component_of[k]

@@ -46,3 +46,25 @@ def test_ceiling_counts_the_pairs_a_path_of_robots_seeing_the_landmark_allows():
     assert ceiling_pairs(ids, [1, 1, 1, 1], edges) == 1
     assert ceiling_pairs(ids, [1, 1, 1, 1], edges | {(1, 3)}) == 3
     assert sighting_groups([0, 1, 3], edges) == [[0, 1], [3]]
+
+
+def test_recall_against_the_ceiling_stays_below_one_when_wrong_links_join_the_right_features():
+    from types import SimpleNamespace
+
+    from swarm.metrics.association import assoc_recall, assoc_recall_graph
+
+    ids = [np.array([7, 1]), np.array([7, 2]), np.array([3, 2]), np.array([7, 3])]
+    # 0-1 and 2-3 in range only: robot 3's view of landmark 7 cannot be joined to 0's and 1's ...
+    graph = SimpleNamespace(edges=np.array([[0, 1], [1, 2], [2, 3]]))
+    key = lambda r, f: (r << 20) | f                                        # noqa: E731
+    # ... but wrong links (1:2 - 2:2 right, 2:0 - 3:1 right, 2:2 - 3:0 wrong) put all four 7s under one label
+    lab = [[key(0, 0), -1], [key(0, 0), key(1, 1)], [key(3, 1), key(1, 1)], [key(0, 0), key(3, 1)]]
+    info = [{"labels": np.array(l, float)} for l in lab]
+    ctx = SimpleNamespace(k=0, graph=graph, decisions=[SimpleNamespace(info=i) for i in info], scratch={},
+                          truths=[{"camera": {"ids": x}} for x in ids])
+    assert assoc_recall(ctx) == 1.0
+    assert assoc_recall_graph(ctx) == 1.0          # 0-1 (landmark 7) and 1-2 (landmark 2): both allowed, both found
+    lab[3][0] = -1                                  # robot 3's 7 not associated: still 1 against the ceiling
+    ctx.k, ctx.scratch = 1, {}
+    ctx.decisions = [SimpleNamespace(info={"labels": np.array(l, float)}) for l in lab]
+    assert assoc_recall_graph(ctx) == 1.0 and assoc_recall(ctx) < 1.0

@@ -102,11 +102,12 @@ def test_update_log_versions_filters_and_what_was_sent_by_when():
     assert log.close() and not log.close()              # one version per tick with news
     assert log.broadcast(tick=5) == (0, 1)
     log.append_rows([(1, 13)])
-    log.append_report(42)
+    log.append_report(42, size=3)
+    log.append_report(42, size=3)                       # as long as the one logged: not again
     log.close()
     assert log.broadcast(tick=7) == (1, 2)
     f, k, reps = log.entries(0, 2, feats=np.array([True, False, True]))
-    assert f.tolist() == [0, 2] and k.tolist() == [11, 12] and reps == [42]
+    assert f.tolist() == [0, 2] and k.tolist() == [11, 12] and reps == [42] and log.batches[1][1] == [42]
     assert log.expected(3, 4) == 0 and log.expected(3, 6) == 1 and log.expected(3, 9) == 2
     log.catch_up(3, tick=8)
     assert log.last_catch_up(3) == 8 and log.last_catch_up(4) == -1

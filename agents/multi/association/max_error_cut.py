@@ -13,10 +13,11 @@ erasing it breaks that inconsistency. The result is consistent (every kept piece
 feature per robot), keeps every link of a consistent component, and keeps the low-error links,
 which are the good ones when the error is a descriptor distance.
 
-Distributed form: once detection has converged, the robots of an inconsistent component flood
-its links (each feature's list of links and errors) among themselves; a robot knows it has them
-all when it has the report of every member (the members are its converged row). Each then runs
-:func:`max_error_cut` on the same data and takes the same decision for its own links.
+Distributed form (views.py): the robots of an inconsistent component relay its link reports
+(each feature's links and errors) among themselves; a robot's view of the component is complete
+when it holds the report of every member of its row and no reported link leaves the row. Every
+robot runs :func:`max_error_cut` on the same complete view and takes the same decisions; the
+confirmation of views.py makes sure they all hold the same one before the labels are final.
 """
 
 from __future__ import annotations

@@ -3,44 +3,49 @@ resolution -> global labels, over one-hop messages only, correct under latency, 
 switching links. Pure state machine, no I/O.
 
 Source: 000_591438af36df7527.txt, "Distributed Data Association" (the slides give the stages;
-the message protocol that makes them survive the network is ours, described here).
+the message protocol that keeps them correct over the network is ours, described here).
 
 Every tick the robot reads its inbox, updates its state and answers; nothing depends on a tick
-count. Stages (all run concurrently; a robot may be in several at once for different
-components):
+count, the stages run concurrently (different components may be at different stages), and the
+robot keeps running them as long as it lives, so a neighbour met later is associated then.
+Resending needs no timer: the robots step in lockstep, so a message's ``tick`` gives the one-way
+delay d, and a status composed at tick s says what arrived of everything sent up to s - d.
 
-Exchange      robot i broadcasts its descriptors S_i at its first step and whenever a
-              neighbour's status, composed after hearing i's latest sending (``echo``), still
-              shows it lacks them (a lost message is sent again; a neighbour met later gets
-              them then). Neighbours are learnt from what arrives (statuses).
+Exchange      robot i broadcasts S_i (its descriptors) at its first step, and again whenever a
+              live neighbour's status, composed after that broadcast would have reached it,
+              still lacks them (lost, or the neighbour was out of range).
 Association   the pair (i, j) is *established* at i when i holds S_j and j's status says it holds
-              S_i; i then computes A_ij = F(S_i, S_j) (matching.py, canonical order, so both ends
-              compute the same links bit for bit) and adds the links to its rows. The
-              association graph is the set of pairs whose descriptors crossed in both
-              directions: a pair established at one end is established at the other as soon
-              as a status of the first reaches it. Pairs are never dropped.
-Propagation   rows of A^t, updated asynchronously as rows arrive (propagation.py); growths go out
-              through a versioned log with acknowledgements and per-peer retransmission.
+              S_i; i then computes A_ij = F(S_i, S_j) (matching.py, canonical order: both ends
+              compute the same links bit for bit). Exact condition: the association graph is
+              the set of pairs whose descriptors crossed in both directions, each end
+              establishing the pair when a status of the other reaches it; with latency L that
+              takes a contact of about 2 L + 3 ticks without loss (a status, the descriptors, a
+              status back); parts that got across in a shorter contact are kept for the next one.
+              Pairs are never dropped.
+Propagation   rows of A^t, updated as rows arrive (propagation.py); growths and relayed reports
+              go out through a versioned log, acknowledged in the statuses and resent to the
+              peer that misses a part.
 Detection     each row is checked for two features of one robot (detection.py).
 Resolution    robots of inconsistent components relay the members' link reports; every robot
               resolves each complete view alike (views.py).
-Labels        a feature's label is final when every member of its component holds the same
-              view (confirmation, views.py); the robot is done when it is *settled* (it has heard
-              back from the network and completed the exchange with every neighbour heard in
-              the last ``neighbour_timeout`` ticks) and every feature is final. New information
-              (a neighbour met later, a longer row, a new report) withdraws finality until the
-              new view is confirmed; final labels agree across robots at every step (views.py).
-Quiet         a done robot whose live peers all say done and hold its whole log sends only a
-              beacon status every ``hello_every`` ticks (so that robots meeting later find each
-              other); it answers any request.
+Labels        a feature's label is final when every member of its component holds the same view
+              (confirmation, views.py): final labels agree across robots at every step. The robot
+              is done when it has *settled* (heard back from the network and completed the
+              exchange with every neighbour it heard, once, at start) and every feature is final.
+              News (a pair met later with links, a longer row, a new report) changes the views:
+              done is withdrawn until the new views are confirmed.
+Quiet         a done robot with no exchange under way, whose live peers all say done and hold its
+              whole log, sends only a beacon status every ``hello_every`` ticks (so that robots
+              meeting later find each other); it answers any request.
 
-Timeouts only decide whom a robot waits for (liveness), never a label: a robot that waits for a
-neighbour gone out of range says so (``waiting``) and resumes when it is back.
+``neighbour_timeout`` only decides whom a robot waits for (liveness), never a label: a robot that
+waits for a neighbour gone out of range says so (``waiting``) and resumes when it is back; a
+robot that has heard nobody yet is not done (it cannot tell being alone from being early).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,7 +53,7 @@ from agents.multi.association.labels import ROBOT_SHIFT, make_keys
 from agents.multi.association.matching import PairLinks, local_links
 from agents.multi.association.messages import AssocFeatures, AssocStatus, AssocUpdate
 from agents.multi.association.propagation import Rows, UpdateLog
-from agents.multi.association.views import RESOLUTIONS, Confirmations, ReportStore, Resolution, View, make_view, resolve
+from agents.multi.association.views import RESOLUTIONS, Confirmations, ReportStore, Resolution, View, ViewTable
 
 DISCOVER, PROPAGATE, RESOLVE, DONE = 0, 1, 2, 3
 
@@ -91,7 +96,8 @@ class Neighbour:
     delay: int = 1                   # ticks a message takes from j (1 + latency)
     agent: str = ""                  # j's agent id (to address messages)
     status: AssocStatus | None = None
-    view_status: AssocStatus | None = None   # latest status listing views
+    view_status: AssocStatus | None = None   # latest status listing views ...
+    fresh: bool = False                      # ... not yet merged into the confirmations
     desc: np.ndarray | None = None   # S_j once received
     links: PairLinks | None = None   # A_ij once the pair is established
     log_have: int = 0                # j's log held without a gap up to this version
@@ -130,28 +136,20 @@ class AssociationNode:
         self.tick = 0
         self.desc: np.ndarray | None = None
         self.keys = np.zeros(0, np.int64)
-        self.nbrs: dict[int, Neighbour] = {}
-        self.rows = Rows(self.keys)
-        self.log = UpdateLog()
-        self.reports = ReportStore()
-        self.relayed: dict[int, int] = {}            # report key -> size put in the log
-        self.own_links: list[list[tuple[int, float]]] = []
-        self.views: list[View] = []                  # per own feature
-        self.n_inconsistent = 0                      # own features in inconsistent views
-        self.conf = Confirmations()
-        self.resolved: dict[int, Resolution] = {}    # digest -> resolution
+        self.nbrs: dict[int, Neighbour] = {}         # exchange and pairs (what i knows of j)
+        self.rows = Rows(self.keys)                  # propagation
+        self.log = UpdateLog()                       # what i sends of it, and to whom
+        self.reports = ReportStore()                 # link reports (resolution)
+        self.table = ViewTable(self.keys, cfg.resolution)   # views of the own features
+        self.conf = Confirmations()                  # termination
+        self.final = np.zeros(0, bool)               # per own feature: label final
         self.settled = False
         self.done = False
-        self.features_sent = -1
+        self.features_sent = -1                      # tick of the last broadcast of S_i
         self.status_sent = -1
         self.progress = Progress()
-        self._dirty = True                           # rows, links or reports changed
-        self._fresh: set[int] = set()                # neighbours with a new view status
-        self._own_pos: dict[int, np.ndarray] = {}    # digest -> positions of own members
-        self._view_cache: dict[tuple, View] = {}     # members -> view, while its reports hold
-        self._new_reports: set[int] = set()          # report keys changed since the views were built
-        self._final = np.zeros(0, bool)
-        self._cache: dict[str, object] = {}          # own_labels, link_list until the state changes
+        self._dirty = True                           # rows, links or reports of own rows changed
+        self._outputs: dict[str, object] = {}        # own_labels, link_list until the state changes
 
     # ------------------------------------------------------------------ inputs
     def set_features(self, desc: np.ndarray) -> None:
@@ -161,8 +159,8 @@ class AssociationNode:
         self.desc = d
         self.keys = make_keys(self.robot, len(d))
         self.rows = Rows(self.keys)
-        self.own_links = [[] for _ in range(len(d))]
-        self._final = np.zeros(len(d), bool)
+        self.table = ViewTable(self.keys, self.cfg.resolution)
+        self.final = np.zeros(len(d), bool)
         self._dirty = True
 
     def _receive(self, inbox: list) -> None:
@@ -181,8 +179,7 @@ class AssociationNode:
                 if nb.status is None or m.tick >= nb.status.tick:
                     nb.status = m
                     if len(m.views):
-                        nb.view_status = m
-                        self._fresh.add(j)
+                        nb.view_status, nb.fresh = m, True
             else:
                 self._receive_update(j, nb, m)
 
@@ -196,7 +193,6 @@ class AssociationNode:
         for r, k in enumerate(m.rkeys.tolist()):
             a, b = m.rptr[r], m.rptr[r + 1]
             if self.reports.hold(k, m.rnbr[a:b], m.rerr[a:b]):
-                self._new_reports.add(k)
                 self._dirty |= k in self.rows.reached
 
     # ------------------------------------------------------------------ stages
@@ -212,79 +208,53 @@ class AssociationNode:
             grown = self.rows.add_links(j, nb.links.mine, nb.links.theirs)
             if grown:
                 self.log.append_rows(grown)
-            theirs = (np.int64(j) << ROBOT_SHIFT) | nb.links.theirs
-            for r, q, e in zip(nb.links.mine.tolist(), theirs.tolist(), nb.links.err.tolist()):
-                self.own_links[r].append((q, e))
-            for r in set(nb.links.mine.tolist()):
-                lk = sorted(self.own_links[r])
-                self.reports.hold(int(self.keys[r]), np.array([q for q, _ in lk], np.int64), np.array([e for _, e in lk]))
-                self._new_reports.add(int(self.keys[r]))
+            for r in sorted(set(nb.links.mine.tolist())):
+                self.reports.hold(int(self.keys[r]), *self._own_report(r))
             self._dirty = True
+
+    def _own_report(self, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """(neighbour keys sorted, errors) of own feature r's links to every peer."""
+        q, e = [], []
+        for j, nb in self.nbrs.items():
+            if nb.links is not None:
+                sel = nb.links.mine == r
+                q.append((np.int64(j) << ROBOT_SHIFT) | nb.links.theirs[sel])
+                e.append(nb.links.err[sel])
+        q, e = np.concatenate(q), np.concatenate(e)
+        order = np.argsort(q, kind="stable")
+        return q[order], e[order]
 
     def _update_views(self) -> None:
         changed = self._dirty
         if changed:
-            self._rebuild_views()
+            for k, size in self.table.rebuild(self.rows, self.reports):
+                self.log.append_report(k, size)
+            self.conf.track(self.table.complete())
+            self._dirty = False
         settled = self._settled()
         if settled and (changed or not self.settled):
-            for d, pos in self._own_pos.items():
+            for d, pos in self.table.own_pos.items():
                 self.conf.mark(d, pos)
         self.settled = settled
-        for j, nb in self.nbrs.items():
+        for nb in self.nbrs.values():
             s = nb.view_status
-            if s is None or not (changed or j in self._fresh) or not self._live(nb):
+            if s is None or not (changed or nb.fresh) or not self._live(nb):
                 continue
+            nb.fresh = False
             for x, d in enumerate(s.views.tolist()):
                 self.conf.merge(d, None if s.done else s.conf_bits[s.conf_ptr[x]:s.conf_ptr[x + 1]])
-        self._fresh.clear()
         was = self.done
         if changed or self.conf.grew:
-            self._final = np.array([self.conf.full(v.digest) for v in self.views], dtype=bool)
+            self.final = np.array([self.conf.full(v.digest) for v in self.table.views], dtype=bool)
             self.conf.grew = False
-            self._cache.clear()
-        self.done = self.settled and bool(self._final.all())
+            self._outputs.clear()
+        self.done = self.settled and bool(self.final.all())
         if self.done != was:
-            self._cache.clear()
-        if self.done and not was:
-            self.progress.done_tick = self.tick
-        elif was and not self.done:
-            self.progress.withdrawn += 1
-
-    def _rebuild_views(self) -> None:
-        """Views of the own features from the rows and reports; relay the reports of the
-        inconsistent ones; track the confirmations of the complete ones."""
-        needs = self.cfg.resolution != "none"
-        by_row: dict[tuple, View] = {}
-        own: dict[int, list[int]] = {}
-        views = []
-        new = self._new_reports
-        for r in range(len(self.keys)):
-            mem = self.rows.members(r)
-            key = self.rows.members_tuple(r)
-            v = by_row.get(key)
-            if v is None:
-                v = self._view_cache.get(key)
-                if v is None or (v.inconsistent and needs and new and not new.isdisjoint(key)):
-                    v = make_view(mem, self.reports, needs)
-                by_row[key] = v
-            views.append(v)
-            if v.complete:
-                own.setdefault(v.digest, []).append(int(np.searchsorted(mem, self.keys[r])))
-        self.views = views
-        self.n_inconsistent = sum(v.inconsistent for v in views)
-        prev = self._view_cache
-        for key, v in by_row.items():
-            if v.inconsistent and needs:
-                nbr, relayed = self.reports.nbr, self.relayed
-                for k in (key if key not in prev else new.intersection(key)):
-                    if k in nbr and len(nbr[k]) > relayed.get(k, -1):
-                        relayed[k] = len(nbr[k])
-                        self.log.append_report(k)
-        self.conf.track({v.digest: v for v in by_row.values() if v.complete})
-        self._own_pos = {d: np.array(p, np.int64) for d, p in own.items()}
-        self._view_cache = by_row
-        self._new_reports = set()
-        self._dirty = False
+            self._outputs.clear()
+            if self.done:
+                self.progress.done_tick = self.tick
+            else:
+                self.progress.withdrawn += 1
 
     def _settled(self) -> bool:
         """Heard back from the network and finished the exchange with every live neighbour: once
@@ -348,7 +318,7 @@ class AssociationNode:
         ptr = np.zeros(1, np.int64)
         bits = np.zeros(0, np.uint8)
         if not beacon:
-            ds = sorted({v.digest for v in self.views if v.complete and len(v.members) > 1})
+            ds = sorted({v.digest for v in self.table.views if v.complete and len(v.members) > 1})
             views = np.asarray(ds, np.int64)
             if not self.done and ds:
                 packed = [self.conf.packed(d) for d in ds]
@@ -407,32 +377,35 @@ class AssociationNode:
             return DONE
         if not self.settled:
             return DISCOVER
-        return RESOLVE if any(not v.complete for v in self.views) else PROPAGATE
+        return RESOLVE if any(not v.complete for v in self.table.views) else PROPAGATE
 
     @property
     def peers(self) -> set[int]:
         """Association neighbours: robots whose pair with this one is established."""
         return {j for j, nb in self.nbrs.items() if nb.links is not None}
 
-    def resolution(self, v: View) -> Resolution:
-        res = self.resolved.get(v.digest)
-        if res is None:
-            res = self.resolved[v.digest] = resolve(v, self.reports, self.cfg.resolution)
-        return res
+    @property
+    def views(self) -> list[View]:
+        """The view of each own feature (views.py)."""
+        return self.table.views
 
-    def final(self) -> np.ndarray:
-        """Per own feature: is its label final (its view confirmed by every member)."""
-        return self._final
+    @property
+    def n_inconsistent(self) -> int:
+        """Own features in inconsistent components."""
+        return self.table.n_inconsistent
+
+    def resolution(self, v: View) -> Resolution:
+        """The resolution of a complete view of this robot."""
+        return self.table.resolution_of(v, self.reports)
 
     def own_labels(self) -> OwnLabels:
         """Global labels of the own features (-1 while not final); see :class:`OwnLabels`."""
-        if "labels" in self._cache:
-            return self._cache["labels"]
-        fin = self.final()
+        if "labels" in self._outputs:
+            return self._outputs["labels"]
         lab = np.full(len(self.keys), -1, np.int64)
-        for r in np.flatnonzero(fin).tolist():
+        for r in np.flatnonzero(self.final).tolist():
             lab[r] = self.resolution(self.views[r]).labels[int(self.keys[r])]
-        out = self._cache["labels"] = OwnLabels(lab, fin.copy(), self.done)
+        out = self._outputs["labels"] = OwnLabels(lab, self.final.copy(), self.done)
         return out
 
     def component(self, r: int) -> np.ndarray:
@@ -457,9 +430,9 @@ class AssociationNode:
     def link_list(self) -> list[tuple[int, int, float, bool]]:
         """Own links as (own key, neighbour key, error, kept) for evaluation; kept is the
         resolution's decision where the view is final, True elsewhere."""
-        if "links" in self._cache:
-            return self._cache["links"]
-        fin = self.final()
+        if "links" in self._outputs:
+            return self._outputs["links"]
+        fin = self.final
         out = []
         for j in sorted(self.peers):
             pl = self.nbrs[j].links
@@ -469,5 +442,5 @@ class AssociationNode:
                 if fin[r]:
                     kept = (min(a, b), max(a, b)) not in self.resolution(self.views[r]).erased
                 out.append((a, b, float(e), kept))
-        self._cache["links"] = out
+        self._outputs["links"] = out
         return out

@@ -118,13 +118,14 @@ def pair_counts(labels: dict[int, int], truth: dict[int, int]) -> tuple[int, int
 
 
 def precision_recall(labels: dict[int, int], truth: dict[int, int]) -> tuple[float, float]:
-    """Pairwise precision and recall of a labelling against ground-truth landmark ids."""
-    tp, pred, true = pair_counts(labels, truth)
-    return (tp / pred if pred else 1.0), (tp / true if true else 1.0)
+    """Pairwise precision and recall of a labelling against ground-truth landmark ids (NaN when
+    nothing is predicted / nothing is true); a negative label predicts nothing."""
+    tp, pred, true = pair_counts({k: (l if l >= 0 else -1 - k) for k, l in labels.items()}, truth)
+    return (tp / pred if pred else float("nan")), (tp / true if true else float("nan"))
 
 
 def link_precision_recall(links: set[tuple[int, int]], truth: dict[int, int], possible: int) -> tuple[float, float, int]:
     """Precision, recall and number of good links of a link set; ``possible``: good links a
     perfect matcher would make (same landmark seen by two association neighbours)."""
     good = sum(1 for a, b in links if truth.get(a, -1) == truth.get(b, -2))
-    return (good / len(links) if links else 1.0), (good / possible if possible else 1.0), good
+    return (good / len(links) if links else float("nan")), (good / possible if possible else float("nan")), good

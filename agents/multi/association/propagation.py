@@ -25,10 +25,11 @@ Update log (:class:`UpdateLog`): every growth of an own row (own feature f now r
 and every link report the robot relays is appended under a version number (one per tick with
 news). The log goes out as broadcast deltas (versions lo < v <= hi). A receiver holds a sender's
 log "up to have" when it has received deltas with no gap (a delta with lo <= have raises have to
-hi) and says so in its status; a sender that sees a peer's status echo a tick by which it had
-sent version v while the peer holds less sends the missing part to that peer alone (only the
-entries of the features linked to it, and the reports). Entries are idempotent (set union,
-longest report), so duplicates and out-of-order deltas are harmless.
+hi) and says so in its status; a sender that sees a peer's status, composed after version v
+would have reached it (node.py: lockstep ticks give the delay), show less than v sends the
+missing part to that peer alone (the entries of its features linked to the peer, and the
+reports). Entries are idempotent (set union, longest report), so duplicates and out-of-order
+deltas are harmless.
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ class UpdateLog:
     batches: list[tuple[list[tuple[int, int]], list[int]]] = field(default_factory=list)
     pending_rows: list[tuple[int, int]] = field(default_factory=list)
     pending_reports: list[int] = field(default_factory=list)
+    report_sizes: dict[int, int] = field(default_factory=dict)     # size of each report logged
     hist_ticks: list[int] = field(default_factory=list)   # ticks of the broadcasts ...
     hist_hi: list[int] = field(default_factory=list)      # ... and the version each reached
     to_ticks: dict[int, list[int]] = field(default_factory=dict)   # per peer: catch-up ticks ...
@@ -123,8 +125,11 @@ class UpdateLog:
     def append_rows(self, entries: list[tuple[int, int]]) -> None:
         self.pending_rows.extend(entries)
 
-    def append_report(self, key: int) -> None:
-        self.pending_reports.append(key)
+    def append_report(self, key: int, size: int) -> None:
+        """Log a report to relay, unless one as long was logged already."""
+        if size > self.report_sizes.get(key, -1):
+            self.report_sizes[key] = size
+            self.pending_reports.append(key)
 
     def close(self) -> bool:
         """Seal this tick's news as one version; True when there was any."""

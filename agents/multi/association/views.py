@@ -49,10 +49,12 @@ RESOLUTIONS = ("trees", "max_error_cut", "none")
 
 @dataclass
 class ReportStore:
-    """Link reports by feature key: (neighbour keys (sorted), errors); the longest is kept."""
+    """Link reports by feature key: (neighbour keys (sorted), errors); the longest is kept.
+    ``changed``: keys whose report changed since the views were last rebuilt."""
 
     nbr: dict[int, np.ndarray] = field(default_factory=dict)
     err: dict[int, np.ndarray] = field(default_factory=dict)
+    changed: set[int] = field(default_factory=set)
 
     def hold(self, key: int, nbr: np.ndarray, err: np.ndarray) -> bool:
         """Keep the report if it is longer than the one held; True when it was."""
@@ -61,6 +63,7 @@ class ReportStore:
             return False
         self.nbr[key] = np.asarray(nbr, np.int64)
         self.err[key] = np.asarray(err, float)
+        self.changed.add(key)
         return True
 
     def size(self, key: int) -> int:
@@ -139,6 +142,57 @@ def resolve(view: View, reports: ReportStore, resolution: str) -> Resolution:
         lab = pieces(view.members, a[keep], b[keep])
         return Resolution({k: lab[k] for k in members}, frozenset(zip(a[~keep].tolist(), b[~keep].tolist())))
     raise ValueError(f"resolution: expected one of {RESOLUTIONS}, got {resolution!r}")
+
+
+class ViewTable:
+    """The views of a robot's own features (features with the same row share one), rebuilt from
+    the rows and reports when they change, and the resolution of each complete view."""
+
+    def __init__(self, keys: np.ndarray, resolution: str) -> None:
+        self.keys = keys
+        self.resolution = resolution
+        self.needs_links = resolution != "none"
+        self.views: list[View] = []                  # per own feature
+        self.by_row: dict[tuple, View] = {}          # members -> view, while its reports hold
+        self.own_pos: dict[int, np.ndarray] = {}     # digest -> positions of the own members
+        self.n_inconsistent = 0
+        self._resolved: dict[int, Resolution] = {}
+
+    def rebuild(self, rows, reports: ReportStore) -> list[tuple[int, int]]:
+        """Views from ``rows`` (propagation.Rows) and ``reports``; returns the (key, size) of the
+        reports of members of inconsistent views that are new or longer (to relay)."""
+        new, reports.changed = reports.changed, set()
+        prev, by_row, own, views = self.by_row, {}, {}, []
+        for r in range(len(self.keys)):
+            key = rows.members_tuple(r)
+            v = by_row.get(key)
+            if v is None:
+                v = prev.get(key)
+                if v is None or (v.inconsistent and self.needs_links and new and not new.isdisjoint(key)):
+                    v = make_view(rows.members(r), reports, self.needs_links)
+                by_row[key] = v
+            views.append(v)
+            if v.complete:
+                own.setdefault(v.digest, []).append(int(np.searchsorted(v.members, self.keys[r])))
+        relay = []
+        if self.needs_links:
+            for key, v in by_row.items():
+                if v.inconsistent:
+                    relay += [(k, len(reports.nbr[k])) for k in (key if key not in prev else new.intersection(key)) if k in reports.nbr]
+        self.views, self.by_row = views, by_row
+        self.own_pos = {d: np.array(p, np.int64) for d, p in own.items()}
+        self.n_inconsistent = sum(v.inconsistent for v in views)
+        return relay
+
+    def complete(self) -> dict[int, View]:
+        """The complete views by digest."""
+        return {v.digest: v for v in self.by_row.values() if v.complete}
+
+    def resolution_of(self, v: View, reports: ReportStore) -> Resolution:
+        res = self._resolved.get(v.digest)
+        if res is None:
+            res = self._resolved[v.digest] = resolve(v, reports, self.resolution)
+        return res
 
 
 @dataclass
