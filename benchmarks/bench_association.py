@@ -1,5 +1,6 @@
-"""Benchmark of the distributed data association (issues 7, 19); prints markdown tables and writes
-them to benchmarks/out/association_tables.md (figure: association_matcher_tradeoff.png).
+"""Benchmark of the distributed data association (issues 7, 19); prints markdown tables (a full
+run also writes them to benchmarks/out/association_tables.md; figure:
+benchmarks/out/association_matcher_tradeoff.png).
 
     python benchmarks/bench_association.py                    # every table
     python benchmarks/bench_association.py --quick            # smaller instances, fewer settings
@@ -122,8 +123,8 @@ def table_cost(sizes: list[int], latencies: list[int], losses: list[float], m: i
 def table_switching(sizes: list[int], settings: list[tuple[int, float]]) -> None:
     emit("\n### Switching graph: robots circling (radius 0.5, one turn per 60 ticks), 25 features, gate 1.1\n")
     emit("| N | latency | loss | pairs at tick 0 | pairs ever in range | pairs established | ticks to done | withdrawals | "
-         "kB/robot | labels == oracle (pairs established) |")
-    emit("|---|---|---|---|---|---|---|---|---|---|")
+         "kB/robot | labels == oracle (pairs established) | recall - oracle recall (pairs ever in range) |")
+    emit("|---|---|---|---|---|---|---|---|---|---|---|")
     for n in sizes:
         for lat, loss in settings:
             rng = np.random.default_rng(7 + n)
@@ -137,8 +138,10 @@ def table_switching(sizes: list[int], settings: list[tuple[int, float]]) -> None
             pairs = run.exchanged_pairs()
             ok = matches_oracle(inst, cfg, run, pairs) if agreed_pairs(run) == pairs else "NO (pairs)"
             wd = sum(nd.progress.withdrawn for nd in run.nodes)
+            o = oracle.solve(oracle.association_graph(inst.desc, sorted(ever), cfg.max_dist), cfg.resolution)
+            dr = oracle.precision_recall(distributed_labels(run.nodes), inst.truth())[1] - oracle.precision_recall(o.labels, inst.truth())[1]
             emit(f"| {n} | {lat} | {loss} | {len(edges_of(graph_at(0)))} | {len(ever)} | {len(pairs)} | {int(run.done_ticks.max())} | "
-                 f"{wd} | {run.bytes.mean() / 1e3:.1f} | {ok} |")
+                 f"{wd} | {run.bytes.mean() / 1e3:.1f} | {ok} | {dr:+.4f} |")
 
 
 def centralised_cost(inst, cfg: NodeConfig) -> tuple[float, float, float]:
@@ -262,17 +265,18 @@ def figure_tradeoff(grid: dict, gates, ratios) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
     for ratio in ratios:
-        pts = [(grid[(g, ratio)]["assoc_recall"], grid[(g, ratio)]["assoc_precision"], g) for g in gates]
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=f"ratio {ratio}")
-        for x, y, g in pts:
-            ax.annotate(f"{g}", (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7)
-    ax.set_xlabel("recall (pairs of features of one landmark given one label)")
-    ax.set_ylabel("precision")
-    ax.set_title("data_association: matcher gate (labels) and ratio test")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+        axes[0].plot(gates, [grid[(g, ratio)]["assoc_precision"] for g in gates], "o-", label=f"ratio {ratio}")
+        axes[1].plot(gates, [grid[(g, ratio)]["assoc_recall_graph"] for g in gates], "o-", label=f"ratio {ratio}")
+    axes[0].set_ylabel("precision")
+    axes[1].set_ylabel("recall against the graph's ceiling")
+    for ax in axes:
+        ax.set_xlabel("gate max_dist (descriptor distance)")
+        ax.axvline(1.1, color="0.6", ls=":", lw=1)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("data_association: matcher settings (mean over seeds; dotted: the scenario's gate)")
     p = ROOT / "benchmarks" / "out" / "association_matcher_tradeoff.png"
     p.parent.mkdir(exist_ok=True)
     fig.savefig(p, dpi=110, bbox_inches="tight")
@@ -308,7 +312,8 @@ def table_mapping(settings: list[list[str]]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--only", default="quality,cost,switching,central,scenarios,matcher,mapping")
+    every = "quality,cost,switching,central,scenarios,matcher,mapping"
+    ap.add_argument("--only", default=every)
     a = ap.parse_args()
     only = set(a.only.split(","))
     q = a.quick
@@ -329,6 +334,8 @@ def main() -> None:
         table_matcher(q)
     if "mapping" in only:
         table_mapping([[]] if q else [[], ["comms.latency=1"], ["comms.loss=0.3"]])
+    if q or a.only != every:
+        return
     out = ROOT / "benchmarks" / "out" / "association_tables.md"
     out.parent.mkdir(exist_ok=True)
     out.write_text("# Distributed data association: benchmark tables\n\n`python benchmarks/bench_association.py`\n"

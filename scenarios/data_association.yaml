@@ -22,6 +22,10 @@ agents:
     sensors:
       camera: {kind: pinhole, fx: 400, fy: 400, u0: 320, v0: 240, width: 640, height: 480, noise_px: 0.5, desc_noise: 0.1, max_range: 7.0}
     behaviour: data_association
+    # the gate 1.1 lets spurious links through (descriptor distance 0.92-1.10, good links 0.78 median)
+    # to show the resolution at work; the ones that cause no conflict survive it, as in the slides:
+    # precision 0.66. For clean labels use max_dist 0.95-1.0 with ratio 0.8-0.9 (precision 0.97-1.0,
+    # recall 0.94-0.98 of what the graph allows: benchmarks/bench_association.py --only matcher)
     params: {resolution: max_error_cut, max_dist: 1.1, ratio: 0.95}
     init:
       random: {low: [-4, -4, -3.14159], high: [4, 4, 3.14159], min_separation: 0.8}

@@ -40,8 +40,9 @@ def test_scenario_robots_detect_exactly_the_oracle_inconsistencies():
 
 
 def test_inprocess_and_processes_give_identical_labels_and_metrics():
-    a = _run("inprocess")
-    b = _run("processes")
+    net = ["sim.steps=40", "comms.latency=1", "comms.loss=0.3"]     # retransmissions, addressed catch-ups
+    a = _run("inprocess", net)
+    b = _run("processes", net)
     la = np.stack([d.info["labels"] for d in a[-1].decisions])
     lb = np.stack([d.info["labels"] for d in b[-1].decisions])
     assert np.array_equal(la, lb, equal_nan=True)
@@ -149,6 +150,10 @@ def test_moving_robots_associate_the_neighbours_they_meet():
             first_graph = first_graph if first_graph is not None else set(map(tuple, r.graph.edges.tolist()))
             edges |= set(map(tuple, r.graph.edges.tolist()))
             events += [e for _, e in r.events if "association" in e]
+            for b, d in zip(sim.executor.behaviours, r.decisions):  # what a layer stacked on the robot reads
+                own = b.own_labels()
+                assert np.array_equal(own.labels, d.info["labels"][: len(own.labels)]) and own.done == bool(d.info["done"])
+                assert np.all((own.labels >= 0) == own.final)
         nodes = [b.node for b in sim.executor.behaviours]
     finally:
         sim.close()

@@ -25,22 +25,19 @@ class AssocStatus(Message):
     """The sender's state, every tick while it has something to tell, else every
     ``hello_every`` ticks (a beacon that lets robots meeting later find each other).
 
-    ``heard``: the robots it currently hears. ``have``: robots whose descriptors it holds. ``peers``: its association
-    neighbours (pairs established). ``log_from`` / ``log_have``: for each robot whose updates it
-    receives, the version up to which it holds that robot's update log without a gap.
-    ``settled``: it has heard back from the network and completed the exchange with every
-    neighbour it currently hears. ``views``: digests of its complete components (views.py) and
-    ``conf_ptr`` / ``conf_bits``: per view, the members known to hold that same view (packed
-    bits over the sorted members); a ``done`` sender holds every member confirmed and sends no
-    bits. A beacon (quiet sender) lists no views."""
+    ``done``: every own feature has a final label and the sender has settled (node.py).
+    ``heard``: the robots it currently hears. ``have``: the robots whose descriptors it holds.
+    ``log_from`` / ``log_have``: for each robot whose updates it receives, the version up to
+    which it holds that robot's update log without a gap. ``views``: digests of its complete
+    components (views.py) and ``conf_ptr`` / ``conf_bits``: per view, the members known to hold
+    that same view (packed bits over the sorted members); a done sender has every member
+    confirmed and sends no bits. A beacon (quiet sender) lists no views."""
 
     robot: int
     tick: int
-    settled: bool = False
     done: bool = False
     heard: list[int] = []
     have: list[int] = []
-    peers: list[int] = []
     log_from: list[int] = []
     log_have: list[int] = []
     views: np.ndarray = np.zeros(0, np.int64)

@@ -238,7 +238,7 @@ class AssociationNode:
         self.settled = settled
         for nb in self.nbrs.values():
             s = nb.view_status
-            if s is None or not (changed or nb.fresh) or not self._live(nb):
+            if s is None or not (changed or nb.fresh):
                 continue
             nb.fresh = False
             for x, d in enumerate(s.views.tolist()):
@@ -312,7 +312,6 @@ class AssociationNode:
 
     def _status(self, beacon: bool) -> AssocStatus:
         live = sorted(j for j, nb in self.nbrs.items() if self._live(nb))
-        peers = sorted(j for j, nb in self.nbrs.items() if nb.links is not None)
         logs = sorted(j for j, nb in self.nbrs.items() if nb.log_have > 0)
         views = np.zeros(0, np.int64)
         ptr = np.zeros(1, np.int64)
@@ -326,9 +325,8 @@ class AssociationNode:
                 bits = np.concatenate(packed)
             else:
                 ptr = np.zeros(len(ds) + 1, np.int64)
-        return AssocStatus(robot=self.robot, tick=self.tick, settled=self.settled, done=self.done,
-                           heard=live,
-                           have=sorted(j for j, nb in self.nbrs.items() if nb.desc is not None), peers=peers,
+        return AssocStatus(robot=self.robot, tick=self.tick, done=self.done, heard=live,
+                           have=sorted(j for j, nb in self.nbrs.items() if nb.desc is not None),
                            log_from=logs, log_have=[self.nbrs[j].log_have for j in logs],
                            views=views, conf_ptr=ptr, conf_bits=bits)
 

@@ -118,13 +118,15 @@ class Resolution:
 
 
 def view_links(view: View, reports: ReportStore) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, err) of the view's links, each once (a < b), from the members' reports."""
+    """(a, b, err) of the view's links, each once (a < b): every link in a member's report (a pair
+    established at one end only is in one report; both ends compute the same error)."""
     a, b, e = [], [], []
     for k in view.members.tolist():
         nb, er = reports.nbr[k], reports.err[k]
-        up = nb > k
-        a.append(np.full(int(up.sum()), k, np.int64)), b.append(nb[up]), e.append(er[up])
-    return np.concatenate(a), np.concatenate(b), np.concatenate(e)
+        a.append(np.minimum(nb, k)), b.append(np.maximum(nb, k)), e.append(er)
+    a, b, e = np.concatenate(a), np.concatenate(b), np.concatenate(e)
+    _, first = np.unique(np.stack([a, b], 1), axis=0, return_index=True)
+    return a[first], b[first], e[first]
 
 
 def resolve(view: View, reports: ReportStore, resolution: str) -> Resolution:

@@ -3,7 +3,9 @@
 ``map_merging``: the merged map held by the anchor robot after 5 and after 20 localization
 iterations, in the common (anchor) frame, over the true landmarks and robot positions (the
 slides' "merged map after 5 iterations / after 20 iterations", 000_591438af36df7527.txt).
-``data_association``: per robot, the protocol phase over time and the final label counts.
+``data_association``: per robot over time, the protocol phase (0 discover .. 3 done; a robot
+that meets a neighbour later drops back when the new links change its components), its
+association peers and its features with a final label.
 """
 
 from __future__ import annotations
@@ -71,12 +73,14 @@ def merged_map_figure(run: RunData, out: Path, iterations: tuple[int, ...] = (5,
 def association_phases(run: RunData, out: Path) -> list[Path]:
     plt = pyplot()
     t = run["t"]
-    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True)
     axes[0].plot(t, run["info_phase"], lw=0.8)
-    axes[0].set_ylabel("phase (0 exch .. 3 done)")
-    axes[1].plot(t, run["info_kept"], lw=0.8)
-    axes[1].set_ylabel("links kept")
-    axes[1].set_xlabel("t [s]")
+    axes[0].set_ylabel("phase (0 discover .. 3 done)")
+    axes[1].plot(t, run["info_peers"], lw=0.8)
+    axes[1].set_ylabel("association peers")
+    axes[2].plot(t, run["info_final"], lw=0.8)
+    axes[2].set_ylabel("features with a final label")
+    axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
     p = out / "association_phases.png"
