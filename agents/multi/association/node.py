@@ -345,7 +345,9 @@ class AssociationNode:
             upto = nb.arrived_by()
             have = nb.log_have_of(self.robot)
             if have < self.log.expected(j, upto) and upto >= self.log.last_catch_up(j) and have < self.log.version:
-                out.append(self._update_msg(have, self.log.version, self._linked_mask(j), to=nb.agent or None))
+                # addressed (only the entries j needs) when j's agent id is known, else in full to all
+                feats = self._linked_mask(j) if nb.agent else None
+                out.append(self._update_msg(have, self.log.version, feats, to=nb.agent or None))
                 self.log.catch_up(j, self.tick)
         quiet = not out and self.quiet()
         if not quiet or self.tick - self.status_sent >= self.cfg.hello_every:
