@@ -30,7 +30,7 @@ def composed_raw(n: int = 4, steps: int = 40, **sim) -> dict:
         "world": {"bounds": [-6, 6, -6, 6], "landmarks": [
             {"kind": "walls", "count": 200, "low": [-6, -6, 0.2], "high": [6, 6, 2.0]},
             {"kind": "box", "count": 60, "low": [-4, -4, 0.0], "high": [4, 4, 1.5]}]},
-        "comms": {"range": 4.0},
+        "comms": {"range": 4.0, "loss": 0.1, "latency": 1},
         "agents": [{
             "group": "robot", "count": n, "behaviour": ["data_association", "epipole_consensus"],
             "body": {"kind": "unicycle", "v_max": 0.5, "w_max": 1.0},

@@ -42,9 +42,10 @@ sorted by neighbour index): ``pair_nbr`` (agent index), ``pair_d`` (d_ij), ``pai
 neighbours); ``correspondences: labels`` takes them from the global labels of a distributed
 association layer stepped before this one on the same robot (``labels_from``, e.g.
 ``behaviour: [data_association, epipole_consensus]``): the robot tags its current features with
-the labels of the features the association labelled (its own features, matched to its own
-current ones by descriptor within ``relabel_distance``: a local operation), sends (uv, labels) and pairs a neighbour's
-features by equal label. Until the association says done, the robot has no labels and waits.
+the final labels of the features the association labelled (its own features, matched to its own
+current ones by descriptor within ``relabel_distance``: a local operation), sends (uv, labels)
+and pairs a neighbour's features by equal label. A final label is the same on every robot that
+holds the feature; until the association has final labels, the robot has none and waits.
 
 Other parameters: ``history`` own images kept for the synchronous pairing (at least
 ``comms.latency + 1``); ``min_inliers`` / ``min_inlier_ratio`` decide when two views share
@@ -140,9 +141,10 @@ class EpipoleConsensus(Behaviour):
         the labelled features are the robot's own, matched to the current ones by descriptor."""
         up = obs.upstream.get(self.params.labels_from)
         labels = np.full(len(feats[0]), -1, dtype=np.int64)
-        if not up or not up.get("done") or not len(feats[0]):
+        if not up or not len(feats[0]) or not np.any(np.asarray(up["labels"]) >= 0):
             return labels
-        ref_desc, ref_labels = np.asarray(up["desc"], np.float32), np.asarray(up["labels"], np.int64)
+        final = np.asarray(up["labels"], np.int64) >= 0   # a final label is the same on every robot
+        ref_desc, ref_labels = np.asarray(up["desc"], np.float32)[final], np.asarray(up["labels"], np.int64)[final]
         i_cur, i_ref = mutual_nearest(np.asarray(feats[1], np.float32), ref_desc, self.params.relabel_distance)
         labels[i_cur] = ref_labels[i_ref]
         return labels

@@ -15,7 +15,8 @@ slides give no frame of their own); :func:`to_common` is the one conversion, bod
    matched by descriptor (mutual nearest neighbour, same row within ``epipolar_px``), triangulated
    in the rig's mid frame, moved to the body frame by the mount. Descriptors are the left ones.
 2. Data association of the local maps' descriptors: the ``data_association`` protocol
-   (agents/multi/association), which gives every landmark a global label.
+   (agents/multi/association: correct under latency, loss and switching links), which gives
+   every landmark a global label once it is final.
 3. Relative orientation from the two mutual position measurements (derivation): with
    z_ij = R(theta_i)^T (p_j - p_i) and z_ji = R(theta_j)^T (p_i - p_j),
    R(theta_j) z_ji = -R(theta_i) z_ij, so theta_j + atan2(z_ji) = theta_i + atan2(z_ij) + pi:
@@ -28,8 +29,11 @@ slides give no frame of their own); :func:`to_common` is the one conversion, bod
    On a connected graph the grounded Laplacian's Jacobi iteration converges to the weighted
    least-squares solution; measurements are averaged over the ticks (the robots stand still).
 5. Merging: each robot moves its local map into the common frame with its current estimate and
-   floods (label, point) lists; the merged map is the mean per label of the latest lists of all
-   robots. Iteration k of the merged map is the k-th localization step after association.
+   floods (label, point) lists of its landmarks whose label is final (a label withdrawn by news
+   leaves the list until it is final again); the merged map is the mean per label of the latest
+   lists of all robots (a lost list is replaced by the next one). Localization and merging start
+   when the robot's association is first done: iteration k of the merged map is the k-th
+   localization step after association.
 """
 
 from __future__ import annotations
@@ -40,9 +44,9 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.association.behaviour import PROTOCOL_MESSAGES, AssociationParams
+from agents.multi.association.behaviour import PROTOCOL_MESSAGES, AssociationParams, node_config
 from agents.multi.association.matching import match_pair
-from agents.multi.association.node import DONE, AssociationNode, NodeConfig
+from agents.multi.association.node import AssociationNode
 from agents.observations import Observation
 from agents.spec import Needs, RelativeRobotsSpec, SensorNeed, StereoSpec
 from comms.messages import Message
@@ -131,7 +135,8 @@ class MapMerging(Behaviour):
         p = self.params
         self.T_body_mid = np.asarray(spec.sensors[p.stereo].T_body_rig, float)
         a = p.association
-        self.node = AssociationNode(spec.index, NodeConfig(a.max_dist, a.ratio, a.resolution, a.exchange_steps))
+        self.node = AssociationNode(spec.index, node_config(a))
+        self.started = False
         self.is_anchor = spec.index == p.anchor
         self.pose = np.zeros(3)
         self.informed = self.is_anchor
@@ -186,11 +191,13 @@ class MapMerging(Behaviour):
                         self.layers[owner] = (m.iters[r], m.labels[a:b].copy(), m.xyz[a:b].copy())
         outbox = self.node.step(inbox)
         rr = obs[p.ranges]
-        if self.node.phase == DONE:
+        self.started = self.started or self.node.done
+        if self.started:
             self._localize()
             self.iter += 1
             if self.informed:
-                self.layers[self.spec.id] = (self.iter, self.node.labels.copy(), to_common(self.pose, self.map_body))
+                own = self.node.own_labels()
+                self.layers[self.spec.id] = (self.iter, own.labels[own.final], to_common(self.pose, self.map_body[own.final]))
             outbox.append(MapMergePose(informed=self.informed, pose=self.pose.copy(), seen=list(rr.ids),
                                      xy=np.array([self.z(j) for j in rr.ids]).reshape(-1, 2)))
             if self.layers:
@@ -221,8 +228,8 @@ class MapMerging(Behaviour):
         own = np.full(L, np.nan)
         idx = np.full(L, np.nan)
         m = len(self.node.keys)
-        own[:m] = self.node.labels if self.node.labels is not None else -1
+        own[:m] = self.node.own_labels().labels
         idx[:m] = self.map_idx[:m]
         return {"mm_iter": self.iter, "mm_informed": int(self.informed), "mm_pose": self.pose.copy(),
                 "mm_map_label": ml, "mm_map": mp, "labels": own, "mm_left_idx": idx,
-                "done": int(self.node.phase == DONE)}
+                "done": int(self.node.done), "peers": len(self.node.peers), "round": self.node.progress.rounds}

@@ -90,13 +90,13 @@ def test_composition_gives_the_same_bits_in_process_and_in_processes():
 
 def test_association_composed_with_a_consumer_of_its_labels():
     """[data_association, epipole_consensus]: consensus pairs neighbours' features by the
-    association's global labels (no pairwise matching of its own), so it has no link before the
-    association is done and aligns the headings after."""
+    association's final global labels (no pairwise matching of its own), so it has no link before
+    the association has final labels, and aligns the headings after."""
     raw = composed_raw(steps=50)
     res = _run(raw)
-    for r in res:  # a robot links only once it has its labels
-        assert all(d.info["epipole_consensus.links"] == 0 for d in r.decisions if not d.info["data_association.done"])
-    assert not any(d.info["data_association.done"] for d in res[0].decisions)
+    for r in res:  # a robot links only once it has final labels
+        assert all(d.info["epipole_consensus.links"] == 0 for d in r.decisions if not d.info["data_association.final"])
+    assert not any(d.info["data_association.final"] for d in res[0].decisions)
     assert all(d.info["epipole_consensus.links"] > 0 for d in res[-1].decisions)
     spread = [r.metrics["heading_spread"] for r in res]
     assert spread[0] > 20 and spread[-1] < 0.5
