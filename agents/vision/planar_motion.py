@@ -43,13 +43,22 @@ __all__ = [
 def ransac(fit: Callable[[np.ndarray, np.ndarray], np.ndarray],
            err: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
            x1: np.ndarray, x2: np.ndarray, n_min: int, threshold: float, rng: np.random.Generator,
-           iters: int = 200) -> tuple[np.ndarray, np.ndarray]:
-    """Seeded RANSAC: the model with most inliers (error < threshold), refitted on them."""
+           iters: int = 200, fit_many: Callable | None = None, err_many: Callable | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded RANSAC: the model with most inliers (error < threshold), refitted on them.
+
+    With ``fit_many`` (samples (B, n_min, 2) x2 -> models (B, ...) and a validity mask (B,)) and
+    ``err_many`` (models, x1, x2 -> errors (B, N)) the hypotheses are fitted and scored in one
+    batch: the same samples, the same first best model and the same draws from ``rng`` as the
+    loop (the generator is rewound to where the loop would stop after an all-inlier sample), so
+    the result is the loop's up to the rounding of the minimal fits."""
     n = len(x1)
     if n < n_min:
         raise ValueError(f"need at least {n_min} matches, got {n}")
     best = np.ones(n, bool)
-    if n > n_min:
+    if n > n_min and fit_many is not None and err_many is not None:
+        best = _ransac_batched(fit_many, err_many, x1, x2, n_min, threshold, rng, iters)
+    elif n > n_min:
         best_count = -1
         for _ in range(iters):
             idx = rng.choice(n, n_min, replace=False)
@@ -68,6 +77,29 @@ def ransac(fit: Callable[[np.ndarray, np.ndarray], np.ndarray],
     return fit(x1[best], x2[best]), best
 
 
+def _ransac_batched(fit_many: Callable, err_many: Callable, x1: np.ndarray, x2: np.ndarray, n_min: int,
+                    threshold: float, rng: np.random.Generator, iters: int) -> np.ndarray:
+    """The inlier mask of ``ransac``'s loop, with the hypotheses fitted and scored in one batch."""
+    n = len(x1)
+    state = rng.bit_generator.state
+    idx = np.array([rng.choice(n, n_min, replace=False) for _ in range(iters)])
+    models, valid = fit_many(x1[idx], x2[idx])
+    inl = np.zeros((iters, n), bool)
+    if valid.any():
+        inl[valid] = err_many(models[valid], x1, x2) < threshold
+    counts = np.where(valid, inl.sum(axis=1), -1)
+    full = np.flatnonzero(counts == n)
+    if full.size:  # the loop stops at the first all-inlier sample: draw exactly what it drew
+        stop = int(full[0]) + 1
+        rng.bit_generator.state = state
+        for _ in range(stop):
+            rng.choice(n, n_min, replace=False)
+        counts = counts[:stop]
+    i = int(np.argmax(counts))
+    best = inl[i] if counts[i] >= 0 else np.ones(n, bool)
+    return best if best.sum() >= n_min else np.ones(n, bool)
+
+
 def fit_planar_fundamental(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """Least-squares planar-motion F (unit norm) with x2^T F x1 = 0, centred pixels, N >= 3."""
     x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
@@ -83,6 +115,33 @@ def fit_planar_fundamental(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     Ti = np.diag([1.0 / s, 1.0 / s, 1.0])
     F = Ti @ Fn @ Ti
     return F / np.linalg.norm(F)
+
+
+def fit_planar_fundamental_many(x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``fit_planar_fundamental`` of B samples at once: x1, x2 (B, m, 2) -> (F (B, 3, 3), valid (B,))."""
+    x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
+    s = np.maximum(np.abs(np.concatenate([x1, x2], axis=1)).max(axis=(1, 2)), 1.0)[:, None]
+    a1, a2 = x1 / s[:, :, None], x2 / s[:, :, None]
+    A = np.stack([a2[..., 0] * a1[..., 1], a2[..., 1] * a1[..., 0], a2[..., 1], a1[..., 1]], axis=-1)
+    _, S, Vt = np.linalg.svd(A, full_matrices=True)
+    valid = (S.shape[1] >= 3) & (S[:, min(2, S.shape[1] - 1)] >= 1e-12 * np.maximum(S[:, 0], 1e-300))
+    f = Vt[:, -1]
+    F = np.zeros((len(x1), 3, 3))
+    si = 1.0 / s[:, 0]
+    F[:, 0, 1], F[:, 1, 0], F[:, 1, 2], F[:, 2, 1] = f[:, 0] * si * si, f[:, 1] * si * si, f[:, 2] * si, f[:, 3] * si
+    F /= np.linalg.norm(F, axis=(1, 2))[:, None, None]
+    return F, valid
+
+
+def sampson_distance_many(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """``sampson_distance`` of B models (B, 3, 3) on the same N matches: (B, N)."""
+    h1 = np.column_stack([x1, np.ones(len(x1))])
+    h2 = np.column_stack([x2, np.ones(len(x2))])
+    Fx1 = np.einsum("bij,nj->bni", F, h1)
+    Ftx2 = np.einsum("bji,nj->bni", F, h2)
+    r = np.einsum("nj,bnj->bn", h2, Fx1)
+    den = Fx1[..., 0] ** 2 + Fx1[..., 1] ** 2 + Ftx2[..., 0] ** 2 + Ftx2[..., 1] ** 2
+    return np.abs(r) / np.sqrt(np.maximum(den, 1e-300))
 
 
 def refine_planar_fundamental(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
@@ -134,7 +193,8 @@ def planar_fundamental(x1: np.ndarray, x2: np.ndarray, rng: np.random.Generator,
     samples, the linear fit on the inliers, then (``refine``) the Sampson-distance refit on them
     (``refine_planar_fundamental``)."""
     x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
-    F, inl = ransac(fit_planar_fundamental, sampson_distance, x1, x2, 3, threshold, rng)
+    F, inl = ransac(fit_planar_fundamental, sampson_distance, x1, x2, 3, threshold, rng,
+                    fit_many=fit_planar_fundamental_many, err_many=sampson_distance_many)
     if refine:
         F = refine_planar_fundamental(F, x1[inl], x2[inl])
     return F, inl
@@ -169,6 +229,36 @@ def fit_planar_homography(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     return S @ Hn @ np.linalg.inv(S)
 
 
+def fit_planar_homography_many(x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``fit_planar_homography`` of B minimal samples (B, 3, 2) at once: (H (B, 3, 3), valid (B,))."""
+    x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
+    if x1.shape[1] != 3:
+        raise ValueError("fit_planar_homography_many fits minimal samples of 3 matches")
+    s = np.maximum(np.abs(np.concatenate([x1, x2], axis=1)).max(axis=(1, 2)), 1.0)
+    u1, v1 = x1[..., 0] / s[:, None], x1[..., 1] / s[:, None]
+    u2, v2 = x2[..., 0] / s[:, None], x2[..., 1] / s[:, None]
+    z, o = np.zeros_like(u1), np.ones_like(u1)
+    A = np.concatenate([np.stack([u1, v1, o, -u2 * u1, -u2 * v1, -u2], axis=-1),
+                        np.stack([z, z, z, v2 * u1, v2 * v1, v2], axis=-1)], axis=1)      # (B, 6, 6)
+    b = np.concatenate([z, v1], axis=1)
+    U, S, Vt = np.linalg.svd(A)
+    valid = S[:, -1] > S[:, 0] * np.finfo(float).eps * 6          # lstsq's rank test: rank 6
+    Sinv = np.where(valid[:, None], 1.0 / np.where(S > 0, S, 1.0), 0.0)
+    sol = np.einsum("bji,bj,bkj,bk->bi", Vt, Sinv, U, b)
+    H = np.zeros((len(x1), 3, 3))
+    H[:, 0, 0], H[:, 0, 1], H[:, 0, 2] = sol[:, 0], sol[:, 1], sol[:, 2] * s
+    H[:, 1, 1] = 1.0
+    H[:, 2, 0], H[:, 2, 1], H[:, 2, 2] = sol[:, 3] / s, sol[:, 4] / s, sol[:, 5]
+    return H, valid
+
+
+def transfer_error_many(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """``transfer_error`` of B models (B, 3, 3) on the same N matches: (B, N)."""
+    h = np.einsum("bij,nj->bni", H, np.column_stack([x1, np.ones(len(x1))]))
+    w = np.where(np.abs(h[..., 2]) < 1e-12, 1e-12, h[..., 2])
+    return np.linalg.norm(h[..., :2] / w[..., None] - x2[None], axis=2)
+
+
 def transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """|x2 - H x1| in pixels per match."""
     h = np.column_stack([x1, np.ones(len(x1))]) @ H.T
@@ -179,4 +269,5 @@ def transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
 def planar_homography(x1: np.ndarray, x2: np.ndarray, rng: np.random.Generator,
                       threshold: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
     """Robust planar-motion H (x2 ~ H x1, h22 = 1) from centred-pixel matches: (H, inliers)."""
-    return ransac(fit_planar_homography, transfer_error, np.asarray(x1, float), np.asarray(x2, float), 3, threshold, rng)
+    return ransac(fit_planar_homography, transfer_error, np.asarray(x1, float), np.asarray(x2, float), 3, threshold, rng,
+                  fit_many=fit_planar_homography_many, err_many=transfer_error_many)
