@@ -132,6 +132,54 @@ def clip_action(v: float, w: float, v_max: float, w_max: float) -> np.ndarray:
     return np.array([float(np.clip(v, -v_max, v_max)), float(np.clip(w, -w_max, w_max))])
 
 
+class TargetSearch:
+    """The start of a pinhole law whose first image does not show its target well: rotate in place
+    until it does, then hand over to the law (which takes that image as its first).
+
+    The test, from the robot's own image only: at least ``min_matches`` features matched with the
+    goal image (descriptor matching, as the laws) and their centroid within ``start`` (fraction of
+    the half-width) of the image centre in the first image, so a start that shows its target
+    starts at once; once rotating, within ``centre`` (the robot then hands over with the target
+    centred). While features are matched the robot turns towards their
+    centroid, w = -gain atan(u_c / ax) bounded by ``w`` (turning left moves the scene right in the
+    image), otherwise counter-clockwise at ``w``. After ``max_turn`` rad of rotation without
+    success it stops and says so once ("cannot start"): the target is not to be seen from here.
+    """
+
+    def __init__(self, w: float, min_matches: int, centre: float, start: float | None = None, gain: float = 2.0,
+                 max_turn: float = 2.0 * np.pi + 0.5) -> None:
+        self.w, self.min_matches, self.centre, self.gain, self.max_turn = w, min_matches, centre, gain, max_turn
+        self.start = centre if start is None else start
+        self.turned = 0.0
+        self.done = False
+        self.failed = False
+
+    def in_view(self, x_cur: np.ndarray, half_width: float) -> bool:
+        """The hand-over test on the current image's matched points (centred pixels)."""
+        frac = self.start if self.turned == 0.0 else self.centre
+        return len(x_cur) >= self.min_matches and abs(float(np.mean(x_cur[:, 0]))) <= frac * half_width
+
+    def step(self, x_cur: np.ndarray, half_width: float, ax: float, dt: float, t: float,
+             who: str) -> tuple[float, list[str]]:
+        """(w, events) of one search step; sets ``done`` when the target is in view."""
+        if self.failed:
+            return 0.0, []
+        if self.in_view(x_cur, half_width):
+            self.done = True
+            return 0.0, ([f"{who}: search: target in view at t={t:.2f} ({len(x_cur)} matches)"] if self.turned > 0 else [])
+        if self.turned >= self.max_turn:
+            self.failed = True
+            return 0.0, [f"{who}: cannot start: the goal image's features are not seen from here "
+                         f"(at most {len(x_cur)} matches, a full turn)"]
+        if len(x_cur):
+            w = float(np.clip(-self.gain * np.arctan(float(np.mean(x_cur[:, 0])) / ax), -self.w, self.w))
+        else:
+            w = self.w
+        first = self.turned == 0.0
+        self.turned += abs(w) * dt
+        return w, ([f"{who}: search: rotating to find the target at t={t:.2f}"] if first else [])
+
+
 class ModeLog:
     """Remembers a law's current mode and turns each change into an event string."""
 

@@ -44,8 +44,8 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, ground_needs
-from agents.vision.homography import planar_motion_from_homography
+from agents.servo._ground import ImageMatcher, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, ground_needs
+from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
 
@@ -114,6 +114,53 @@ def choose_gt(phi: float, h13_0: float, h33_0: float, alpha: float, T1: float, T
     return float((-alpha * phi - a0) / a1)
 
 
+def stretched_times(h13_0: float, h33_0: float, gt: float, ax: float, d_over_nz: float,
+                    T1: float, T2: float, v_peak: float, n: int = 201) -> tuple[float, float]:
+    """(T1, T2) scaled up (never down) so that the planned speed stays below ``v_peak``.
+
+    Under tracking v = (d/nz) (dh33^d/dt + h13^d dh13^d/dt / (ax^2 h33^d)) (the slide's L^-1 with
+    nu = dh^d/dt), which scales as 1/T at a given shape; its largest value on the planned
+    trajectories fixes the factor. From far starts (h33(0) > 2: more than the plane's distance
+    behind the goal) the fixed times made v saturate for seconds, h33 lagged h33^d, and the heading
+    chosen through g_t, which assumes tracking, was missed (7.8 cm, 0.9 deg from 7 m)."""
+    ts = np.linspace(0.0, T2, n)
+    out = [desired_h(t, h13_0, h33_0, gt, T1, T2) for t in ts]
+    h13, dh13, h33, dh33 = (np.array([o[i] for o in out]) for i in range(4))
+    v = np.abs(d_over_nz * (dh33 + h13 * dh13 / (ax * ax * h33)))
+    k = max(1.0, float(v.max()) / v_peak)
+    return T1 * k, T2 * k
+
+
+def refine_planar_motion(H: np.ndarray, xg: np.ndarray, xc: np.ndarray, normal: np.ndarray, ax: float,
+                         ay: float) -> tuple[np.ndarray, float]:
+    """(H, phi) of the planar-motion homography of a pose (x/d, z/d, phi) that minimises the
+    transfer errors of the matches xg -> xc (centred pixels), started from the decomposition of H.
+
+    The deck's H has 3 degrees of freedom for a known plane normal (``planar_motion_homography``)
+    where the linear fit has 6; the linear fit's algebraic error also biases it with noisy pixels.
+    Measured with 0.5 px on the scenario's 50 wall points, from 5 m behind and 3.5 m to the side of
+    the goal: the heading from the linear fit erred by -1.0 to -1.4 deg (mean) over 12 s while the
+    wall was seen obliquely, and the heading fixed through g_t with it ended 7-8 cm from the goal
+    (1.5 cm with the true heading). Noise-free the fit is exact and this returns H."""
+    from scipy.optimize import least_squares
+
+    n = np.asarray(normal, float)
+    x0 = np.array(planar_motion_from_homography(H, n, 1.0, ax, ay))
+    xg, xc = np.asarray(xg, float), np.asarray(xc, float)
+    hg = np.column_stack([xg, np.ones(len(xg))])
+
+    def res(q: np.ndarray) -> np.ndarray:
+        h = hg @ planar_motion_homography(q[0], q[1], q[2], n, 1.0, ax, ay).T
+        return (h[:, :2] / h[:, 2:3] - xc).ravel()
+
+    if len(xg) < 3 or not np.all(np.isfinite(res(x0))):
+        return H, float(x0[2])
+    r = least_squares(res, x0, method="lm", xtol=1e-10, ftol=1e-10, max_nfev=50)
+    if not np.all(np.isfinite(r.x)) or r.cost > 0.5 * float(np.sum(res(x0) ** 2)):
+        return H, float(x0[2])
+    return planar_motion_homography(r.x[0], r.x[1], r.x[2], n, 1.0, ax, ay), float(r.x[2])
+
+
 def heading_from_h(H: np.ndarray, normal: np.ndarray, ax: float, ay: float) -> float:
     """phi from a planar-motion H and the plane's normal direction (the distance cancels)."""
     return planar_motion_from_homography(H, normal, 1.0, ax, ay)[2]
@@ -132,7 +179,7 @@ class HomographyServo(Behaviour):
         d_over_nz: float = -5.0                  # m: plane distance / n_z (target camera frame)
         plane_normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
         gt: float | None = None                  # None: chosen so that phi(T2) = 0
-        replan: bool = True                      # re-choose g_t from the measured heading until T1
+        replan: bool | None = None               # re-choose g_t from the measured heading until T1; None: on (project)
         h33_min: Pos = 0.05
         v_max: Pos = 0.5
         w_max: Pos = 0.6
@@ -140,8 +187,28 @@ class HomographyServo(Behaviour):
         ransac_px: Pos = 2.0
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
+        variant: Literal["project", "paper"] = "project"
+        search: bool | None = None               # rotate until the target is in view; None: on (project), off (paper)
+        stretch: bool | None = None              # T1, T2 stretched so v stays within v_max; None: on (project), off (paper)
+        v_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.6   # of v_max, the planned peak speed (stretch)
+        refine: bool | None = None               # 3-parameter planar-motion fit of H; None: on (project), off (paper)
+        heading_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None  # phi filter weight; None: 0.1 (project), 1 (paper)
+        search_w: Pos = 0.5                      # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05   # centroid within this of the half-width
 
         def __post_init__(self) -> None:
+            paper = self.variant == "paper"
+            if self.search is None:
+                self.search = not paper
+            if self.stretch is None:
+                self.stretch = not paper
+            if self.replan is None:
+                self.replan = not paper
+            if self.refine is None:
+                self.refine = not paper
+            if self.heading_gain is None:
+                self.heading_gain = 1.0 if paper else 0.1
             if self.T2 <= self.T1:
                 raise ValueError(f"the time T2 must be greater than T1 (T1={self.T1}, T2={self.T2})")
             if self.d_over_nz == 0:
@@ -157,44 +224,80 @@ class HomographyServo(Behaviour):
         self.goal = spec.goal_views[0][p.camera]
         self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.init: tuple[float, float, float, float] | None = None   # h13_0, h33_0, phi0, gt
+        self.T1, self.T2 = p.T1, p.T2
+        self.phi: float | None = None                                 # filtered heading (heading)
+        self.w_last = 0.0
+        self.t0 = 0.0                                                 # the law's start (after the search)
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre) if p.search else None
         self.modes = ModeLog()
 
+    def heading(self, phi_measured: float) -> float:
+        """phi filtered with the commanded rotation: phi_k = (1 - a)(phi_k-1 + w_k-1 dt) + a phi_measured
+        (a = ``heading_gain``; 1: the measurement alone). The heading that g_t corrects is measured
+        from one noisy H at every step; with 0.5 px the last re-plan before T1 fixed the final
+        heading to within ~1 deg, 5 cm at the goal from 5 m."""
+        a = self.params.heading_gain
+        self.phi = phi_measured if self.phi is None or a >= 1.0 else \
+            (1.0 - a) * (self.phi + self.w_last * self.spec.dt) + a * phi_measured
+        return self.phi
+
     def measure(self, cam) -> tuple[np.ndarray, int]:
-        xg, xc = correspond(self.goal, cam, self.params.ratio, self.matcher)
-        H, inl = planar_homography(centred_pixels(xg, cam.K), centred_pixels(xc, cam.K), self.rng, self.params.ransac_px)
+        """H (goal -> current, h22 = 1) and its inlier count: RANSAC and the linear fit, then
+        (``refine``) the 3-parameter planar-motion fit on the inliers (``refine_planar_motion``)."""
+        p = self.params
+        xg, xc = correspond(self.goal, cam, p.ratio, self.matcher)
+        xg, xc = centred_pixels(xg, cam.K), centred_pixels(xc, cam.K)
+        H, inl = planar_homography(xg, xc, self.rng, p.ransac_px)
+        if p.refine:
+            H, _ = refine_planar_motion(H, xg[inl], xc[inl], np.asarray(p.plane_normal), float(cam.K[0, 0]), float(cam.K[1, 1]))
         return H, int(inl.sum())
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
         cam = obs[p.camera]
-        t = obs.t
         ax, ay = float(cam.K[0, 0]), float(cam.K[1, 1])
         nan = float("nan")
-        info = {"h11": nan, "h13": nan, "h31": nan, "h33": nan, "h13_d": nan, "h33_d": nan, "gt": nan, "inliers": 0.0}
+        info = {"h11": nan, "h13": nan, "h31": nan, "h33": nan, "h13_d": nan, "h33_d": nan, "gt": nan, "T2": nan, "inliers": 0.0}
+        if self.search is not None and not self.search.done:
+            _, xc = correspond(self.goal, cam, p.ratio, self.matcher)
+            w, events = self.search.step(centred_pixels(xc, cam.K), 0.5 * cam.size[0], ax, self.spec.dt, obs.t, self.name)
+            if not self.search.done:
+                events = self.modes.set("search", obs.t) + events
+                info.update(mode=float(self.modes.code), v=0.0, w=w)
+                return Decision(action=clip_action(0.0, w, p.v_max, p.w_max), info=info, events=events)
+            self.t0 = obs.t
+        t = obs.t - self.t0
         try:
             H, n_in = self.measure(cam)
             if abs(H[2, 2]) < p.h33_min:
                 raise ValueError(f"h33 = {H[2, 2]:.3g}: the plane is seen edge-on")
         except ValueError as err:
-            events = self.modes.set("lost", t)
+            events = self.modes.set("lost", obs.t)
             info.update(mode=float(self.modes.code), v=0.0, w=0.0)
             return Decision(action=np.zeros(2), info=info, events=events + ([f"servo homography lost: {err}"] if events else []))
         h13, h33 = float(H[0, 2]), float(H[2, 2])
         if self.init is None:
-            phi0 = heading_from_h(H, np.asarray(p.plane_normal), ax, ay)
-            gt = p.gt if p.gt is not None else choose_gt(phi0, h13, h33, ax, p.T1, p.T2)
+            phi0 = self.heading(heading_from_h(H, np.asarray(p.plane_normal), ax, ay))
+            gt = p.gt if p.gt is not None else choose_gt(phi0, h13, h33, ax, self.T1, self.T2)
+            if p.stretch:
+                self.T1, self.T2 = stretched_times(h13, h33, gt, ax, p.d_over_nz, p.T1, p.T2, p.v_frac * p.v_max)
+                gt = p.gt if p.gt is not None else choose_gt(phi0, h13, h33, ax, self.T1, self.T2)
             self.init = (h13, h33, phi0, gt)
+        else:
+            phi_now = self.heading(heading_from_h(H, np.asarray(p.plane_normal), ax, ay))
         h13_0, h33_0, phi0, gt = self.init
-        if p.gt is None and p.replan and t < p.T1:
+        T1, T2 = self.T1, self.T2
+        if p.gt is None and p.replan and 0.0 < t < T1:
             # feedback on the remaining degree of freedom: re-plan g_t from the heading measured now
-            gt = choose_gt(heading_from_h(H, np.asarray(p.plane_normal), ax, ay), h13_0, h33_0, ax, p.T1, p.T2, t)
+            gt = choose_gt(phi_now, h13_0, h33_0, ax, T1, T2, t)
             self.init = (h13_0, h33_0, phi0, gt)
-        h13d, dh13d, h33d, dh33d, stage = desired_h(t, h13_0, h33_0, gt, p.T1, p.T2)
+        h13d, dh13d, h33d, dh33d, stage = desired_h(t, h13_0, h33_0, gt, T1, T2)
         nu13 = dh13d - p.k13 * (h13 - h13d)
         nu33 = dh33d - p.k33 * (h33 - h33d)
         v, w = homography_control(nu13, nu33, h13, h33, ax, p.d_over_nz)
-        events = self.modes.set(stage, t)
+        events = self.modes.set(stage, obs.t)
         a = clip_action(v, w, p.v_max, p.w_max)
-        info.update(h11=float(H[0, 0]), h13=h13, h31=float(H[2, 0]), h33=h33, h13_d=h13d, h33_d=h33d, gt=gt,
+        self.w_last = float(a[1])
+        info.update(h11=float(H[0, 0]), h13=h13, h31=float(H[2, 0]), h33=h33, h13_d=h13d, h33_d=h33d, gt=gt, T2=T2,
                     inliers=float(n_in), mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
