@@ -87,6 +87,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             import ray  # noqa: F401
         except ImportError:
             raise UserError("--executor ray needs Ray: pip install 'swarm-vision[ray]'") from None
+    viewer = None
+    if getattr(args, "view", False):  # before the run folder: a viewer that cannot serve stops here
+        try:
+            from swarm.viz.live import LiveViewer
+        except ImportError as e:
+            raise UserError(f"--view: the live viewer is not available ({e})") from None
+        viewer = LiveViewer(host=args.host, port=args.port, hold=not args.no_hold)
     # one folder, one run: a default folder is new (unique even for runs started at once); an
     # --out folder that already holds a run is refused, never mixed into or silently replaced
     try:
@@ -99,15 +106,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as e:
         raise UserError(f"run folder: {e}") from None
     log = RunLog(out, sc.record.every, sc.record.flush_every, sc.record.info)
-    observers = [log]
-    viewer = None
-    if getattr(args, "view", False):
-        try:
-            from swarm.viz.live import LiveViewer
-        except ImportError as e:
-            raise UserError(f"--view: the live viewer is not available ({e})") from None
-        viewer = LiveViewer(host=args.host, port=args.port)
-        observers.append(viewer)
+    observers = [log] + ([viewer] if viewer is not None else [])
     sim = Simulation(sc, observers=observers)
     bar = None
     if not args.quiet:
@@ -148,6 +147,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run log: {out}")
         if code == 0 and args.require_goal and not verdict.met:
             code = 3
+    if viewer is not None and viewer.holds and code != 130:
+        print(f"live view: the run has ended; {viewer.url} stays up until Ctrl-C (--no-hold: exit at the end)", flush=True)
+        viewer.hold()
+    if viewer is not None:
+        viewer.shutdown()
     return code
 
 
@@ -208,6 +212,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--require-goal", action="store_true",
                    help="exit with code 3 when the scenario's goal is not met (default: exit 0 either way)")
     r.add_argument("--view", action="store_true", help="serve the live 3D view in the browser")
+    r.add_argument("--no-hold", action="store_true", help="with --view: close the view when the run ends "
+                   "(default: it stays up until Ctrl-C)")
     r.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
     r.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     r.add_argument("--address", help="Ray cluster address (with --executor ray)")

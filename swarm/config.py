@@ -24,7 +24,7 @@ A scenario file (YAML, read with ``yaml.safe_load``; no code is ever evaluated):
     metrics: [heading_spread, connectivity]
     goal: {heading_spread: "<= 1 deg"}   # success, as conditions on the metrics (swarm.verdict)
     record: {every: 1, flush_every: 50}
-    view: {}
+    view: {speed: 1, hide: [trails]}  # the live viewer's options (swarm/view_options.py)
     env: {reward: heading_spread, reward_scale: -1, max_neighbours: 8}   # PettingZoo (swarm.env)
 
 Every block is validated: an unknown, missing or mistyped key is a :class:`ConfigError` whose
@@ -44,6 +44,7 @@ from typing import Annotated, Any, Literal
 import msgspec
 import yaml
 
+from swarm.view_options import ViewOptions
 from swarm.world.landmarks import LandmarkSet
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
@@ -194,7 +195,7 @@ class Scenario(Strict):
     metrics: list[str] = []
     goal: dict[str, str | float | list[str | float]] = {}
     record: RecordOptions = msgspec.field(default_factory=RecordOptions)
-    view: dict[str, Any] = {}
+    view: ViewOptions = msgspec.field(default_factory=ViewOptions)
     env: EnvOptions = msgspec.field(default_factory=EnvOptions)
 
 
@@ -454,9 +455,12 @@ def validate(raw: dict) -> Scenario:
         if m not in METRICS:
             raise ConfigError(f"metrics[{mi}]: expected one of {sorted(METRICS)}, got {m!r}")
     goal_conditions(sc)
-    from swarm.viz.scene3d import view_options
-
-    view_options(sc.view, sc.world.bounds)
+    if sc.view.select is not None:  # agent ids are <group>_<index>
+        group, _, j = sc.view.select.rpartition("_")
+        counts = {g.group: g.count for g in sc.agents}
+        if not (j.isdigit() and str(int(j)) == j and int(j) < counts.get(group, 0)):
+            first, last = sc.agents[0], sc.agents[-1]
+            raise ConfigError(f"view.select: no agent {sc.view.select!r}; agents are {first.group}_0 .. {last.group}_{last.count - 1}")
     if sc.env.reward is not None and sc.env.reward not in METRICS:
         raise ConfigError(f"env.reward: expected a metric name, one of {sorted(METRICS)}, got {sc.env.reward!r}")
     if not math.isfinite(sc.sim.dt * sc.sim.steps):

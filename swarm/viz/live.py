@@ -7,7 +7,7 @@ The viewer is an observer of the tick (DESIGN.md): the simulation owns the loop 
   the latest step to the render thread at most ``fps`` times a second (a newer step replaces one
   not drawn yet: frames are dropped, the simulation never waits for the browser), applies the
   GUI's commands, keeps the real-time factor (``speed``) and blocks while paused;
-- viser's threads run the GUI callbacks, which only put commands on a queue;
+- viser's threads run the GUI callbacks, which only put commands on a queue (panel.py);
 - the render thread draws the latest step in one ``server.atomic()`` block per frame.
 
 Pause: ``record`` blocks (waiting on the command queue) until Play or Step; Step releases one
@@ -15,110 +15,67 @@ tick and pauses again. With no browser connected nothing is drawn; a browser's c
 command that draws the present step at once. The frame rate is at most ``fps`` and drops so that
 drawing takes at most ``budget`` (10%) of one core.
 
-Options come from the scenario's ``view:`` block (:class:`swarm.viz.scene3d.ViewOptions`), e.g.
-``--set view.speed=0`` to run as fast as possible, ``--set view.paused=true`` to start paused.
-The server binds ``host`` (127.0.0.1 unless asked) and, when ``port`` is busy, viser takes the
-next free one: :attr:`LiveViewer.url` is the address actually served.
+After the run: with ``hold=True`` (``swarm run --view`` unless ``--no-hold``) ``close`` draws the
+last step and leaves the server up; the caller then calls :meth:`LiveViewer.hold`, which serves
+the panel's view commands (layers, agent, reset view) until Ctrl-C, and :meth:`shutdown`. With
+``hold=False`` ``close`` shuts the server down.
+
+Options come from the scenario's ``view:`` block (:class:`swarm.view_options.ViewOptions`), e.g.
+``--set view.speed=0`` to run as fast as possible, ``--set view.paused=true`` to start paused,
+``--set 'view.hide=[trails]'``. The server binds ``host`` (127.0.0.1 unless asked; see server.py
+for the checks) and, when ``port`` is busy, the next free one: :attr:`LiveViewer.url` is the
+address actually served.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import queue
 import threading
 import time
 from typing import Any
 
+import msgspec
 import numpy as np
 
-from swarm.viz.scene3d import (LAYERS, Frame, SceneView, Trails, ViewOptions, feature_image, info_markdown,
-                               label_colours, landmark_labels, messages_markdown, view_options)
-
-SPEEDS: tuple[float, ...] = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 0.0)  # 0: as fast as it goes
-LAYER_LABELS = {"world": "floor and planes", "landmarks": "landmarks", "goals": "goals", "robots": "robots and frames",
-                "trails": "trails", "cameras": "camera frustums", "comms": "comm graph", "selected": "selected agent"}
-
-
-def speed_label(s: float) -> str:
-    return "max" if s == 0 else f"{s:g}x"
+from swarm.view_options import LAYERS, ViewOptions
+from swarm.viz.cameras import camera_image
+from swarm.viz.features import landmark_labels
+from swarm.viz.geometry import Trails
+from swarm.viz.panel import NO_AGENT, Panel, speed_label
+from swarm.viz.panel_text import info_markdown, messages_markdown, number, phase_tables
+from swarm.viz.scene import Frame, SceneView
+from swarm.viz.server import start_server, stop_server, url
 
 
-def start_server(host: str, port: int) -> Any:
-    """A viser server on ``host``:``port`` (or the next free port), its banner silenced."""
-    import viser
+def view_options(scenario_view: ViewOptions, overrides: dict[str, Any] | None = None) -> ViewOptions:
+    """The scenario's view options with ``overrides`` (field -> value) applied and validated."""
+    from swarm.config import convert
 
-    from swarm.config import ConfigError
-
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):
-            return viser.ViserServer(host=host, port=port, verbose=False)
-    except OSError as e:
-        raise ConfigError(f"--host {host!r} --port {port}: cannot serve the viewer ({e.strerror or e})") from None
+    return convert({**msgspec.to_builtins(scenario_view), **(overrides or {})}, ViewOptions, ["view"])
 
 
-def stop_server(server: Any) -> None:
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
-class Panel:
-    """The GUI: status line, playback, layers and the selected agent's panel.
-
-    Every callback only puts a command on ``commands``; nothing else runs on viser's threads.
-    """
-
-    def __init__(self, server: Any, ids: list[str], commands: "queue.Queue[tuple]", speed: float, selected: int | None,
-                 replay_steps: int | None = None) -> None:
-        gui = server.gui
-        put = commands.put
-        self.status = gui.add_markdown("**step** -")
-        with gui.add_folder("Playback"):
-            self.play = gui.add_button("Play", icon=None)
-            self.pause = gui.add_button("Pause")
-            self.step = gui.add_button("Step")
-            self.reset = gui.add_button("Reset" if replay_steps is not None else "Reset view")
-            idx = min(range(len(SPEEDS)), key=lambda i: abs(SPEEDS[i] - speed) if SPEEDS[i] else (0 if speed == 0 else 1e9))
-            self.speed = gui.add_slider("speed", 0, len(SPEEDS) - 1, 1, idx,
-                                        marks=tuple((i, speed_label(s)) for i, s in enumerate(SPEEDS) if i % 2 == 0 or s == 0),
-                                        hint="real-time factor (max: as fast as the simulation goes)")
-            self.time = None
-            if replay_steps is not None:
-                self.time = gui.add_slider("time (row)", 0, max(replay_steps - 1, 0), 1, 0)
-                # the replay moves the slider itself: only a browser's moves are commands
-                self.time.on_update(lambda e: e.client is not None and put(("seek", int(e.target.value))))
-        self.play.on_click(lambda e: put(("play",)))
-        self.pause.on_click(lambda e: put(("pause",)))
-        self.step.on_click(lambda e: put(("step",)))
-        self.reset.on_click(lambda e: put(("reset",)))
-        self.speed.on_update(lambda e: put(("speed", SPEEDS[int(e.target.value)])))
-        with gui.add_folder("Layers", expand_by_default=False):
-            self.layers = {}
-            for name in LAYERS:
-                cb = gui.add_checkbox(LAYER_LABELS[name], True)
-                cb.on_update(lambda e, n=name: put(("layer", n, bool(e.target.value))))
-                self.layers[name] = cb
-        with gui.add_folder("Agent"):
-            opts = ["(none)"] + list(ids)
-            self.agent = gui.add_dropdown("agent", opts, initial_value=ids[selected] if selected is not None else "(none)")
-            self.agent.on_update(lambda e: put(("select", e.target.value)))
-            self.image = gui.add_image(np.full((120, 160, 3), 245, np.uint8), label="camera", visible=False)
-            self.info = gui.add_markdown("")
-            self.messages = gui.add_markdown("")
+def status_text(k: int, steps: int, t: float, status: str, speed: float) -> str:
+    """The panel's two status lines (fixed layout: the buttons under them never shift)."""
+    return (f"**step** {k + 1} / {steps} &nbsp; **t** {number(t, '.2f')} s  \n"
+            f"{status} &nbsp; speed {speed_label(speed)}")
 
 
 class LiveViewer:
     """Observer serving the live view (see the module docstring)."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, options: dict[str, Any] | None = None) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, options: dict[str, Any] | None = None,
+                 hold: bool = False) -> None:
         self.server = start_server(host, port)
+        self.url = url(self.server)
         self.host = self.server.get_host()
         self.port = self.server.get_port()
         self.overrides = dict(options or {})
+        self.holds = hold
         self.commands: queue.Queue[tuple] = queue.Queue()
         self.k = -1
         self.paused = False
         self.closed = False
+        self.ended_status: str | None = None
         self.frames_published = 0
         self.frames_drawn = 0
         self.draw_seconds = 0.0
@@ -132,18 +89,13 @@ class LiveViewer:
         self._feature_ids: dict[int, np.ndarray] = {}
         self._first = True
         self._draw_cost = 0.0
-        self._texts: dict[str, str] = {}
+        self._texts: dict[int, str] = {}
+        self._down = False
         self.error: BaseException | None = None
-
-    @property
-    def url(self) -> str:
-        return f"http://{self.host}:{self.port}"
 
     # -- observer ------------------------------------------------------------------------------
     def start(self, sim: Any) -> None:
-        raw = dict(sim.scenario.view or {})
-        raw.update(self.overrides)
-        self.opts: ViewOptions = view_options(raw, sim.scenario.world.bounds)
+        self.opts = view_options(sim.scenario.view, self.overrides)
         self.sim = sim
         self.ids = list(sim.ids)
         self.index = {a: i for i, a in enumerate(self.ids)}
@@ -154,16 +106,18 @@ class LiveViewer:
         self.selected: int | None = self.index[self.opts.select] if self.opts.select else 0
         self.speed = self.opts.speed
         self.paused = self.opts.paused
-        self.layers = {name: True for name in LAYERS}
-        self.scene = SceneView(self.server, sim.scenario, sim.world, sim.sensing.sensors, self.opts)
-        self.panel = Panel(self.server, self.ids, self.commands, self.speed, self.selected)
+        self.layers = {name: name not in self.opts.hide for name in LAYERS}
+        self.phases = phase_tables(sim.scenario)
+        self.scene = SceneView(self.server, sim.scenario, sim.world, sim.sensing.sensors, self.opts, self.phases)
+        self.panel = Panel(self.server, self.ids, self.commands, self.speed, self.selected, self.layers)
         self.trails = Trails(len(self.ids), self.opts.trail)
         self.trails.push(sim.world.positions())
         self.server.on_client_connect(lambda client: self.commands.put(("connected",)))
         self._anchor(sim.world.t)
         self._thread = threading.Thread(target=self._render_loop, name="swarm-viewer", daemon=True)
         self._thread.start()
-        self._publish(Frame(k=-1, world=sim.world, edges=sim.graph().edges, status="ready"), force=True)
+        self._initial = Frame(k=-1, world=sim.world, edges=sim.graph().edges, status="ready")
+        self._publish(self._initial, force=True)
 
     def record(self, step: Any) -> None:
         self.k = step.k
@@ -179,15 +133,43 @@ class LiveViewer:
         if self.speed > 0 and not self.paused:
             self._throttle(step.world.t)
         if self.paused:
-            self._hold(step)
+            self._hold_tick(step)
 
     def close(self, status: str) -> None:
+        """The run has ended with ``status``: draw its last step; shut down unless holding."""
         if self.closed:
             return
         self.closed = True
-        last = getattr(self, "last", None)
-        if last is not None and self._thread is not None:
-            self._publish(self._frame(last, status=status), force=True)
+        self.ended_status = status
+        if self._thread is not None:
+            for button in (self.panel.play, self.panel.pause, self.panel.step):
+                button.disabled = True  # the run has ended: nothing to play
+            self._publish(self._final_frame(), force=True)
+        if not self.holds:
+            self.shutdown()
+
+    def hold(self, seconds: float | None = None) -> None:
+        """After the run: serve the view's commands (layers, agent, reset view, a new tab) until
+        Ctrl-C (KeyboardInterrupt, which ends the hold) or for ``seconds``. Play and Step do
+        nothing: the run has ended."""
+        end = None if seconds is None else time.perf_counter() + seconds
+        try:
+            while end is None or time.perf_counter() < end:
+                wait = 0.5 if end is None else max(0.0, min(0.5, end - time.perf_counter()))
+                try:
+                    cmd = self.commands.get(timeout=wait)
+                except queue.Empty:
+                    continue
+                if self._apply(cmd) is not None:
+                    self._publish(self._final_frame(), force=True)
+        except KeyboardInterrupt:
+            pass
+
+    def shutdown(self) -> None:
+        """Stop the render thread and the server (once)."""
+        if self._down:
+            return
+        self._down = True
         with self._cv:
             self._stopping = True
             self._cv.notify_all()
@@ -214,6 +196,8 @@ class LiveViewer:
     def _apply(self, cmd: tuple) -> str | None:
         """Apply one command; returns "release" (let one tick go), "view" (redraw) or None."""
         op = cmd[0]
+        if op in ("pause", "play", "step") and self.closed:
+            return None
         if op == "pause":
             self.paused = True
             return "view"
@@ -231,20 +215,19 @@ class LiveViewer:
             self.layers[cmd[1]] = bool(cmd[2])
             return "view"
         if op == "select":
-            self.selected = self.index.get(cmd[1])
+            self.selected = self.index.get(cmd[1]) if cmd[1] != NO_AGENT else None
             self._last_image = -1e9
             return "view"
         if op == "reset":
             self.trails.clear()
-            if hasattr(self, "last"):
-                self.trails.push(self.last.world.positions())
+            self.trails.push((self.last.world if hasattr(self, "last") else self.sim.world).positions())
             self._actions.append("home")
             return "view"
         if op == "connected":
             return "view"
         return None
 
-    def _hold(self, step: Any) -> None:
+    def _hold_tick(self, step: Any) -> None:
         """Block the tick while paused; Step releases one tick, Play all of them."""
         self._publish(self._frame(step, status="paused"), force=True)
         while self.paused and not self.closed:
@@ -275,7 +258,7 @@ class LiveViewer:
                 cmd = self.commands.get(timeout=delay)
             except queue.Empty:
                 return
-            what = self._apply(cmd)
+            self._apply(cmd)
             if cmd[0] == "speed":
                 return
 
@@ -309,6 +292,13 @@ class LiveViewer:
                      dropped=step.links.dropped, info=[d.info if d is not None else None for d in step.decisions],
                      outbox=[d.outbox if d is not None else None for d in step.decisions],
                      labels=labels, status=status or ("paused" if self.paused else "running"), readings=readings)
+
+    def _final_frame(self) -> Frame:
+        """The last step, its status saying the run has ended (and, when holding, how to leave)."""
+        status = f"{self.ended_status}: the run has ended" + (" (Ctrl-C in the terminal closes the view)" if self.holds else "")
+        if hasattr(self, "last"):
+            return self._frame(self.last, status=status)
+        return Frame(k=self._initial.k, world=self._initial.world, edges=self._initial.edges, status=status)
 
     def _publish(self, frame: Frame, force: bool = False) -> None:
         frame.trails = self.trails.ordered().copy() if self.layers.get("trails", True) else None
@@ -361,20 +351,19 @@ class LiveViewer:
             sc.home_camera()
         sc.draw(frame, selected)
         p = self.panel
-        # two short lines: the panel's layout (and the buttons under it) never shifts
-        self._text(p.status, f"**step** {frame.k + 1} / {self.sim.scenario.sim.steps} &nbsp; **t** {frame.world.t:.2f} s  \n"
-                             f"{frame.status} &nbsp; speed {speed_label(speed)}")
+        self._text(p.status, status_text(frame.k, self.sim.scenario.sim.steps, frame.world.t, frame.status, speed))
         if selected is None or frame.info is None:
             self._text(p.info, "")
             self._text(p.messages, "")
             if p.image.visible:
                 p.image.visible = False
             return
-        self._text(p.info, f"**{self.ids[selected]}** info\n\n" + info_markdown(frame.info[selected]))
+        gi = frame.world.groups.index(frame.world.group_of(selected))
+        self._text(p.info, f"**{self.ids[selected]}** info\n\n" + info_markdown(frame.info[selected], self.phases[gi]))
         self._text(p.messages, "**last messages**\n\n" + messages_markdown(frame.outbox[selected] if frame.outbox else None))
         now = time.perf_counter()
-        if now - self._last_image >= 1.0 / self.opts.image_hz or frame.status == "paused":
-            img = camera_image(sc, frame, selected)
+        if now - self._last_image >= 1.0 / self.opts.image_hz or frame.status != "running":
+            img = camera_image(sc.rigs, frame, selected)
             if img is None:
                 p.image.visible = False
             else:
@@ -382,44 +371,9 @@ class LiveViewer:
                 p.image.visible = True
             self._last_image = now
 
-
     def _text(self, handle: Any, text: str) -> None:
         """Set a markdown element only when its text changes (one message less per frame)."""
         if self._texts.get(id(handle)) != text:
             self._texts[id(handle)] = text
             handle.content = text
 
-
-def camera_image(scene: SceneView, frame: Frame, i: int) -> np.ndarray | None:
-    """The RGB image of agent i's first camera (the left eye of a stereo rig).
-
-    With the agent's reading in the frame (``StepResult.observations``, when the tick provides
-    it) that reading is shown; otherwise the sensor model itself observes the frame's world from
-    the agent's pose with a generator of its own (the simulation's noise streams are untouched):
-    its rendered image when it renders, else its feature points drawn, landmarks coloured by
-    association label when known.
-    """
-    g = frame.world.group_of(i)
-    gi = frame.world.groups.index(g)
-    rigs = [r for r in scene.rigs if r.group == gi]
-    if not rigs:
-        return None
-    rig = rigs[0]
-    reading = (frame.readings.get(i) or {}).get(rig.sensor)
-    truth: dict = {}
-    if reading is None and rig.model is not None:
-        j = i - g.offset
-        state = frame.world.states[gi][j:j + 1]
-        T = g.body.pose(state)
-        reading, truth = rig.model.observe(T, frame.world, np.array([i]), np.random.default_rng(0), states=state, body=g.body)[0]
-    cam = getattr(reading, "left", reading)
-    truth = truth.get("left", truth) if isinstance(truth, dict) else {}
-    if cam is None:
-        return None
-    if getattr(cam, "image", None) is not None:
-        return np.ascontiguousarray(np.asarray(cam.image)[..., ::-1])
-    colours = None
-    ids = truth.get("ids") if isinstance(truth, dict) else None
-    if ids is not None and frame.labels is not None and getattr(rig.params, "sees", "landmarks") == "landmarks" and len(ids) == len(cam.uv):
-        colours = label_colours(frame.labels[np.asarray(ids, dtype=np.int64)])
-    return feature_image(cam.uv, rig.size, colours)

@@ -23,7 +23,13 @@ from typing import Any
 import numpy as np
 
 from swarm.runtime.runlog import RunData, load_run
-from swarm.viz.scene3d import LAYERS, Frame, SceneView, ViewOptions, info_markdown, messages_markdown, view_options
+from swarm.view_options import LAYERS, ViewOptions
+from swarm.viz.cameras import camera_image
+from swarm.viz.live import view_options
+from swarm.viz.panel import NO_AGENT, Panel, speed_label
+from swarm.viz.panel_text import info_markdown, messages_markdown, number, phase_tables
+from swarm.viz.scene import Frame, SceneView
+from swarm.viz.server import start_server, stop_server, url
 
 
 def load_scenario(run: RunData):
@@ -41,15 +47,12 @@ class Replayer:
     def __init__(self, folder: str | Path, host: str = "127.0.0.1", port: int = 8080, options: dict[str, Any] | None = None) -> None:
         from swarm.runtime.tick import build_world
         from swarm.sensing.sensors import make_sensor
-        from swarm.viz.live import Panel, start_server
 
         self.run_data = run = load_run(folder)
         if "k" not in run.arrays or not len(run["k"]):
             raise FileNotFoundError(f"{folder}: the run log has no complete chunk yet")
         self.sc = sc = load_scenario(run)
-        raw = dict(sc.view or {})
-        raw.update(options or {})
-        self.opts: ViewOptions = view_options(raw, sc.world.bounds)
+        self.opts: ViewOptions = view_options(sc.view, options)
         self.world0 = build_world(sc)
         self.ids = self.world0.ids
         self.k = np.asarray(run["k"])
@@ -64,9 +67,11 @@ class Replayer:
         sensors = [{name: make_sensor(name, p) for name, p in g.sensors.items()} for g in sc.agents]
         self.server = start_server(host, port)
         self.commands: queue.Queue[tuple] = queue.Queue()
-        self.scene = SceneView(self.server, sc, self.world0, sensors, self.opts)
+        self.phases = phase_tables(sc)
+        self.scene = SceneView(self.server, sc, self.world0, sensors, self.opts, self.phases)
         self.selected: int | None = self.ids.index(self.opts.select) if self.opts.select in self.ids else 0
-        self.panel = Panel(self.server, self.ids, self.commands, self.opts.speed, self.selected, replay_steps=self.rows)
+        self.panel = Panel(self.server, self.ids, self.commands, self.opts.speed, self.selected,
+                           {name: name not in self.opts.hide for name in LAYERS}, replay_rows=self.rows)
         self.server.on_client_connect(lambda client: self.commands.put(("connected",)))
         self.row = 0
         self.playing = False  # a replay opens on its first row; Play starts it
@@ -76,7 +81,7 @@ class Replayer:
 
     @property
     def url(self) -> str:
-        return f"http://{self.server.get_host()}:{self.server.get_port()}"
+        return url(self.server)
 
     def _by_k(self, arr: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         a = np.zeros((0, 3), np.int64) if arr is None else np.asarray(arr, np.int64).reshape(-1, 3)
@@ -120,22 +125,21 @@ class Replayer:
         self.draw()
 
     def draw(self) -> None:
-        from swarm.viz.live import camera_image, speed_label
-
         fr = self.frame_at(self.row)
         self.scene.draw(fr, self.selected)
         p = self.panel
         p.status.content = (f"**replay** row {self.row + 1} / {self.rows} &nbsp; **step** {fr.k + 1}  \n"
-                            f"**t** {fr.world.t:.2f} s &nbsp; {fr.status} &nbsp; speed {speed_label(self.speed)}")
-        if p.time is not None and int(p.time.value) != self.row:
-            p.time.value = self.row
+                            f"**t** {number(fr.world.t, '.2f')} s &nbsp; {fr.status} &nbsp; speed {speed_label(self.speed)}")
+        if p.time is not None and int(p.time.value) != self.row + 1:
+            p.time.value = self.row + 1
         if self.selected is None:
             p.info.content, p.messages.content = "", ""
             p.image.visible = False
         else:
-            p.info.content = f"**{self.ids[self.selected]}** info\n\n" + info_markdown(fr.info[self.selected])
+            gi = fr.world.groups.index(fr.world.group_of(self.selected))
+            p.info.content = f"**{self.ids[self.selected]}** info\n\n" + info_markdown(fr.info[self.selected], self.phases[gi])
             p.messages.content = "**last messages**\n\n" + messages_markdown(None)
-            img = camera_image(self.scene, fr, self.selected)
+            img = camera_image(self.scene.rigs, fr, self.selected)
             p.image.visible = img is not None
             if img is not None:
                 p.image.image = img
@@ -169,7 +173,7 @@ class Replayer:
         elif op == "layer" and cmd[1] in LAYERS:
             self.scene.set_layer(cmd[1], bool(cmd[2]))
         elif op == "select":
-            self.selected = self.ids.index(cmd[1]) if cmd[1] in self.ids else None
+            self.selected = self.ids.index(cmd[1]) if cmd[1] in self.ids and cmd[1] != NO_AGENT else None
         elif op != "connected":
             return False
         return True
@@ -210,8 +214,6 @@ class Replayer:
             time.sleep(max(0.0, period - (time.perf_counter() - t0)))
 
     def close(self) -> None:
-        from swarm.viz.live import stop_server
-
         stop_server(self.server)
 
 

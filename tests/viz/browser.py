@@ -121,6 +121,21 @@ class Browser:
             self.call("Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left", "clickCount": 1})
         return True
 
+    def checkbox(self, label: str) -> dict | None:
+        """The checkbox of the panel row labelled ``label``: {"checked", "x", "y"} (its centre), or None."""
+        return self.eval(
+            "(() => { const want = " + json.dumps(label) + ";"
+            " const lab = [...document.querySelectorAll('*')].find(e => e.children.length === 0 && e.innerText && e.innerText.trim() === want);"
+            " if (!lab) return null; let row = lab; let box = null;"
+            " while (row && !(box = row.querySelector('input[type=checkbox]'))) row = row.parentElement;"
+            " if (!box) return null; box.scrollIntoView(); const r = box.getBoundingClientRect();"
+            " return {checked: box.checked, x: r.x + r.width / 2, y: r.y + r.height / 2}; })()")
+
+    def click_at(self, x: float, y: float) -> None:
+        """A real left click (mouse events) at page coordinates (x, y)."""
+        for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+            self.call("Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left", "clickCount": 1})
+
     def close(self) -> None:
         try:
             if self.ws is not None:

@@ -1,5 +1,6 @@
 """The live viewer as an observer: pause blocks the tick, Step releases exactly one, the scene
-shows the simulation's poses, the viewer does not change trajectories, it binds 127.0.0.1 and
+shows the simulation's poses and every robot's name (with its phase), layers toggle, the view
+stays after the run when asked, the viewer does not change trajectories, it binds 127.0.0.1 and
 reports the port it really serves."""
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import pytest
 
 from swarm import config
 from swarm.runtime.tick import Simulation
+from swarm.view_options import LAYERS
 from swarm.viz.live import LiveViewer
+from swarm.viz.panel_text import info_markdown
 
 from viz_support import Background, free_port, viz_raw, wait_for
 
@@ -100,7 +103,7 @@ def test_binds_localhost_and_reports_the_port_it_serves():
             with socket.create_connection(("127.0.0.1", v.port), timeout=2):
                 pass
         finally:
-            from swarm.viz.live import stop_server
+            from swarm.viz.server import stop_server
 
             stop_server(v.server)
     finally:
@@ -118,7 +121,10 @@ def test_cli_rejects_a_bad_view_option_in_one_line(capsys, tmp_path):
 
 def test_unknown_selected_agent_is_an_error(raw):
     raw["view"] = {"select": "robot_9"}
-    v = LiveViewer(port=free_port())
+    with pytest.raises(config.ConfigError, match=r"^view\.select: no agent 'robot_9'"):
+        config.validate(raw)  # the scenario's own view block: `swarm validate` says so
+    del raw["view"]
+    v = LiveViewer(port=free_port(), options={"select": "robot_9"})
     sim = Simulation(config.validate(raw), observers=[v])
     with pytest.raises(config.ConfigError, match=r"^view\.select: no agent 'robot_9'"):
         sim.reset()
@@ -156,3 +162,108 @@ def test_landmarks_take_the_global_labels_of_the_features_that_saw_them():
     for i, d in enumerate(v.last.decisions):  # noise-free descriptors: every feature agrees with its landmark
         m = len(seen[i][:64])
         np.testing.assert_array_equal(d.info["labels"][:m], lab[seen[i][:64]])
+
+
+def test_every_robot_is_named_and_a_composite_shows_its_phase():
+    import viz_behaviours  # noqa: F401 - registers t_viz_align_then_halt
+
+    raw = viz_raw(n=3, steps=12)
+    g = raw["agents"][0]
+    g.update(behaviour="t_viz_align_then_halt", params={"after": 5, "heading_consensus": {"K": 0.4, "v": 0.3}})
+    sim, v = make(raw)
+    texts = []
+
+    class Names:
+        def start(self, s):
+            pass
+
+        def record(self, r):  # draw this step on the render thread (the only one that draws)
+            n0 = v.frames_drawn
+            v._publish(v._frame(r), force=True)
+            wait_for(lambda: v.frames_drawn > n0)
+            texts.append([h.text for h in v.scene.names])
+
+        def close(self, status):
+            pass
+
+    sim.observers.append(Names())
+    wait_for(lambda: v.frames_drawn == 1 and v._job is None)  # the first frame (no info yet: names alone)
+    assert [h.text for h in v.scene.names] == ["robot_0", "robot_1", "robot_2"]
+    sim.run()
+    assert texts[0] == ["robot_0 · align", "robot_1 · align", "robot_2 · align"]
+    assert texts[-1] == ["robot_0 · halt", "robot_1 · halt", "robot_2 · halt"]
+    # the phase switches after the composite's 5th step: the label follows its info["phase"]
+    assert [t[0] for t in texts].index("robot_0 · halt") == 5
+    np.testing.assert_allclose(np.asarray(v.scene.names[1].position)[:2], sim.world.positions()[1, :2], atol=1e-6)
+    md = info_markdown(v.last.decisions[0].info, v.phases[0])
+    assert "| **phase** | **halt** (2 of 2) |" in md
+
+
+def test_a_plain_behaviours_own_phase_key_is_not_a_composites_phase(raw):
+    sim, v = make(raw)
+    try:
+        r = sim.step()
+        wait_for(lambda: v._job is None)
+        fr = v._frame(r)
+        fr.info = [{**i, "phase": 1.0} for i in fr.info]  # e.g. servo_epipolar logs a "phase" of its own
+        n0 = v.frames_drawn
+        v._publish(fr, force=True)
+        wait_for(lambda: v.frames_drawn > n0)
+        assert [h.text for h in v.scene.names] == [f"robot_{i}" for i in range(5)]
+        assert v.phases == [None]
+    finally:
+        sim.close("completed")
+
+
+def test_layers_toggle_and_start_as_the_scenario_says(raw):
+    raw["view"] = {"hide": ["trails", "frustums"]}
+    raw["sim"]["steps"] = 100000
+    sim, v = make(raw)
+    assert not v.scene.layer["trails"].visible and not v.scene.layer["frustums"].visible
+    assert not v.panel.layers["trails"].value and v.panel.layers["graph"].value
+    assert set(v.panel.layers) == set(LAYERS) and v.panel.speed.value == "max"
+    bg = Background(sim)
+    try:
+        wait_for(lambda: sim.k > 5)
+        for name in ("graph", "frustums", "trails", "features", "names"):
+            before = v.scene.layer[name].visible
+            v.submit("layer", name, not before)
+            v.submit("pause")  # a paused tick redraws at once for each command
+            wait_for(lambda: v.scene.layer[name].visible == (not before) and v._job is None)
+            v.submit("play")
+        # a layer back on is drawn at once: the frustums follow the cameras of the present step
+        wait_for(lambda: v.scene.visible["frustums"] and v.scene.frustums[0].visible)
+    finally:
+        bg.stop(v)
+
+
+def test_the_view_stays_after_the_run_until_shut_down(raw):
+    raw["sim"]["steps"] = 8
+    sc = config.validate(raw)
+    v = LiveViewer(port=free_port(), options={"speed": 0}, hold=True)
+    sim = Simulation(sc, observers=[v])
+    sim.run()
+    try:
+        assert v.closed and v.ended_status == "completed"
+        with socket.create_connection(("127.0.0.1", v.port), timeout=2):
+            pass  # a tab opened late still finds the view
+        wait_for(lambda: v._job is None and "the run has ended" in v.panel.status.content)
+        assert "step** 8 / 8" in v.panel.status.content
+        v.submit("layer", "graph", False)
+        v.submit("play")   # nothing to play: the run has ended
+        v.submit("select", "robot_3")
+        v.hold(seconds=0.6)
+        wait_for(lambda: v._job is None and "robot_3" in v.panel.info.content)
+        assert not v.scene.layer["graph"].visible and v.closed
+    finally:
+        v.shutdown()
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", v.port), timeout=2).close()
+
+
+def test_without_hold_the_view_closes_with_the_run(raw):
+    raw["sim"]["steps"] = 3
+    sim, v = make(raw)
+    sim.run()
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", v.port), timeout=2).close()

@@ -9,7 +9,7 @@ from swarm import config
 from swarm.runtime.runlog import RunLog
 from swarm.runtime.tick import Simulation
 from swarm.viz.replay import Replayer, replay
-from swarm.viz.scene3d import edge_states
+from swarm.viz.geometry import edge_states
 
 from viz_support import free_port, viz_raw
 
@@ -67,7 +67,7 @@ def test_replay_shows_the_logged_poses_at_a_chosen_step(tmp_path):
             r.tick()
         assert r.row == 30 and not r.playing
         assert "row 31 / 31" in r.panel.status.content
-        assert r.panel.time.value == 30
+        assert r.panel.time.value == 31  # the slider counts rows from 1, as the status line does
     finally:
         r.close()
 
@@ -80,4 +80,6 @@ def test_replay_without_view_prints_the_log(tmp_path, capsys):
     out = capsys.readouterr().out
     final = sim.world.states[0]
     assert "tiny_view: 13 rows" in out and "status completed" in out
-    assert f"robot_4: {final[4, 0]:.3f} {final[4, 1]:.3f}" in out
+    row = next(line.split() for line in out.splitlines() if line.startswith("robot_4 "))
+    np.testing.assert_allclose([float(row[1]), float(row[2])], final[4, :2], rtol=1e-3)  # x [m], y [m] to 4 digits
+    assert "x [m]" in out and "yaw [deg]" in out

@@ -1,16 +1,16 @@
 """The viewer's geometry against ground truth: frustums through the image corners, trails,
-edge states, quaternions, association colours, option errors and the panel's text."""
+edge states, quaternions and body meshes (swarm/viz/geometry.py, meshes.py)."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarm.config import ConfigError
 from swarm.sensing.pinhole import intrinsics, mount_transform, project
-from swarm.viz import scene3d as S
+from swarm.viz import geometry as S
+from swarm.viz.colours import BACKGROUND
+from swarm.viz.meshes import body_mesh
 from swarm.world.so3 import make_T, rpy_to_R
 
 K = intrinsics(400.0, 380.0, 330.0, 230.0)
@@ -75,7 +75,7 @@ def test_trails_keep_the_last_positions_in_order_and_fade(length, n, seed):
         np.testing.assert_array_equal(s4[:, :, 1], hist[-m:][1:])
         c4 = col.reshape(m - 1, n, 2, 3)
         np.testing.assert_array_equal(c4[-1, :, 1], colours)        # newest: the agent's colour
-        np.testing.assert_array_equal(c4[0, :, 0], np.tile(S.BACKGROUND, (n, 1)))  # oldest: faded out
+        np.testing.assert_array_equal(c4[0, :, 0], np.tile(BACKGROUND, (n, 1)))  # oldest: faded out
 
 
 @settings(max_examples=50, deadline=None)
@@ -112,48 +112,10 @@ def test_quaternions_rebuild_the_rotation(r, p, y):
     np.testing.assert_allclose(vtf.SO3(q).as_matrix(), R, atol=1e-9)
 
 
-def test_landmark_labels_take_the_majority_and_colour_by_label():
-    ids = {0: np.array([3, 1, 2]), 1: np.array([1, 3]), 2: np.array([3])}
-    labels = {0: np.array([7, 5, -1.0]), 1: np.array([5, 7, np.nan]), 2: np.array([9.0])}
-    lab = S.landmark_labels(5, ids, labels)
-    np.testing.assert_array_equal(lab, [-1, 5, -1, 7, -1])
-    col = S.label_colours(lab)
-    assert (col[0] == S.LANDMARK_COLOUR).all() and (col[2] == S.LANDMARK_COLOUR).all()
-    assert not (col[1] == col[3]).all() and not (col[1] == S.LANDMARK_COLOUR).all()
-
-
 def test_body_meshes_are_closed_index_sets_with_the_nose_forward():
     for kind, planar in (("unicycle", True), ("quadrotor", False), ("flying_camera", False), ("free_camera", False)):
-        v, f = S.body_mesh(kind, planar, 0.4)
+        v, f = body_mesh(kind, planar, 0.4)
         assert f.min() >= 0 and f.max() < len(v) and v.shape[1] == 3
-    v, _ = S.body_mesh("unicycle", True, 0.4)
+    v, _ = body_mesh("unicycle", True, 0.4)
     assert np.argmax(v[:, 0]) in np.flatnonzero(np.isclose(v[:, 1], 0))  # the tip is on the x axis
     assert v[:, 0].max() > -v[:, 0].min()
-
-
-def test_view_options_errors_name_the_field():
-    assert S.view_options({"speed": 2}).speed == 2
-    with pytest.raises(ConfigError, match=r"^view\.speed: "):
-        S.view_options({"speed": -1})
-    with pytest.raises(ConfigError, match=r"^view\.sped: unknown key"):
-        S.view_options({"sped": 1})
-    with pytest.raises(ConfigError, match=r"^view\.fps: "):
-        S.view_options({"fps": 60})
-    assert S.view_options({}, (-10, 10, -2, 2)).robot_size == pytest.approx(0.7)
-
-
-def test_panel_text_shows_values_and_messages():
-    from agents.multi.heading_consensus import HeadingMsg
-
-    md = S.info_markdown({"e23": 0.25, "H": np.eye(3), "labels": np.arange(300.0), "mode": 2})
-    assert "| `e23` | 0.25 |" in md and "[1, 0, 0]<br>[0, 1, 0]" in md and "array(300,) 0..299" in md
-    msg = S.messages_markdown([HeadingMsg(heading=0.5), HeadingMsg(heading=1.0, to="robot_2")])
-    assert "HeadingMsg** → neighbours: heading=0.5" in msg and "→ robot_2" in msg
-    assert "not in the run log" in S.messages_markdown(None)
-
-
-def test_feature_image_draws_each_point_where_it_is():
-    img = S.feature_image(np.array([[100.0, 50.0], [600.0, 400.0]]), (640, 480), max_width=320)
-    assert img.shape == (240, 320, 3)
-    assert (img[25, 50] != 245).any() and (img[200, 300] != 245).any()
-    assert (img[120, 80] == 245).all()
