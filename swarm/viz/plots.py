@@ -2,24 +2,37 @@
 
 Every run gets the common figures: top view of the paths (with the goals), the metrics over
 time, each logged scalar ``info`` quantity over time (8 panels a page), the communication graph
-over time (edges and dropped links) and, for flying bodies, their height. A behaviour adds its own figures (the slides' plots of its
-visual quantities) with ``@figure_for("behaviour_name")`` in a module of ``swarm/viz/figures``;
-those modules are discovered, nothing is listed by hand. A figure function takes
-``(run: RunData, out: Path)`` and returns the list of PNG paths it wrote.
+over time (edges and dropped links) and, for flying bodies, their height. A behaviour adds its own
+figures (the slides' plots of its visual quantities) with ``@figure_for("behaviour_name")`` in a
+module of ``swarm/viz/figures``; those modules are discovered, nothing is listed by hand. A figure
+function takes ``(run: RunData, out: Path)`` and returns the list of PNG paths it wrote, each
+written by :func:`save`.
+
+Every figure has a title, axis labels with units in brackets (``[-]``: a number without unit;
+units of info keys: swarm/viz/info_units.py), a legend where an axes has more than one series,
+and colours that do not repeat within the figure (:func:`swarm.viz.colours.distinct`); the
+figure test of tests/viz checks these on every shipped scenario's figures. :func:`keeping`
+hands the Figure objects out instead of closing them (for such checks).
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import math
 import pkgutil
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
 from swarm.runtime.runlog import RunData, load_run
+from swarm.viz.colours import distinct
+from swarm.viz.info_units import info_unit
 
 FIGURES: dict[str, list[Callable[[RunData, Path], list[Path]]]] = {}
+_kept: list[tuple[Path, Any]] | None = None
+_write = True
 
 
 def figure_for(behaviour: str) -> Callable:
@@ -46,64 +59,144 @@ def pyplot():
     return plt
 
 
-def behaviours_of(run: RunData) -> list[str]:
+def save(fig: Any, path: Path, dpi: int = 110) -> Path:
+    """Write ``fig`` as a PNG at ``path`` and close it; inside :func:`keeping` the figure is
+    kept open for inspection (and written only if asked)."""
+    if _kept is not None:
+        _kept.append((Path(path), fig))
+        if not _write:
+            return Path(path)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    if _kept is None:
+        pyplot().close(fig)
+    return Path(path)
+
+
+@contextlib.contextmanager
+def keeping(write: bool = True) -> Iterator[list[tuple[Path, Any]]]:
+    """Collect every figure :func:`save` gets, as (path, Figure), open; ``write=False`` skips
+    the PNG files. The figures are closed on leaving."""
+    global _kept, _write
+    previous = (_kept, _write)
+    _kept, _write = [], write
+    try:
+        yield _kept
+    finally:
+        plt = pyplot()
+        for _, fig in _kept:
+            plt.close(fig)
+        _kept, _write = previous
+
+
+def run_config(run: RunData) -> dict:
+    """The run's resolved scenario (config.yaml) as builtins."""
     import yaml
 
+    return yaml.safe_load((run.folder / "config.yaml").read_text())
+
+
+def runs(gcfg: dict, behaviour: str) -> bool:
+    """Whether a group (config dict) runs ``behaviour``, alone or as a layer."""
     from swarm.registry import layer_names
 
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    return list(dict.fromkeys(n for g in cfg["agents"] for n in layer_names(g["behaviour"])))
+    return behaviour in layer_names(gcfg["behaviour"])
+
+
+def params_of(gcfg: dict, behaviour: str) -> dict:
+    """The params of ``behaviour`` in a group that runs it, alone or as a layer."""
+    return gcfg["params"] if gcfg["behaviour"] == behaviour else gcfg["params"].get(behaviour, {})
+
+
+def goal_pose(gcfg: dict, j: int) -> list[float] | None:
+    """Agent j's goal pose in a group (config dict): the pose of its last goal view
+    (config.Goal.final_pose), or None without a goal."""
+    from swarm.config import Goal, convert
+
+    return convert(gcfg["goal"], Goal, ["goal"]).final_pose(j) if gcfg.get("goal") else None
+
+
+def behaviours_of(run: RunData) -> list[str]:
+    from swarm.registry import layer_names
+
+    return list(dict.fromkeys(n for g in run_config(run)["agents"] for n in layer_names(g["behaviour"])))
+
+
+def unit_label(name: str, unit: str | None) -> str:
+    """``name [unit]``; no unit is ``[-]``."""
+    return f"{name} [{unit or '-'}]"
+
+
+def agent_colours(run: RunData) -> dict[str, tuple[float, float, float]]:
+    """One colour per agent id of the run, none repeated."""
+    ids = list(run.meta["ids"])
+    return dict(zip(ids, distinct(len(ids))))
+
+
+def legend_outside(ax: Any, **kw: Any) -> None:
+    """A legend right of ``ax`` (in columns of at most 20 entries), so it hides no data."""
+    n = len(ax.get_legend_handles_labels()[0])
+    if n:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  ncol=max(1, math.ceil(n / 20)), **kw)
+
+
+def figure_legend(fig: Any, axes: Any) -> None:
+    """One legend right of the figure for the labelled series of all ``axes`` (each label once),
+    for panels that share their series (one line per agent on every panel)."""
+    entries: dict[str, Any] = {}
+    for ax in np.ravel(axes):
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, h)
+    if entries:
+        fig.legend(list(entries.values()), list(entries), fontsize=7, loc="upper left", bbox_to_anchor=(0.99, 0.95),
+                   ncol=max(1, math.ceil(len(entries) / 20)))
 
 
 def _goals(run: RunData) -> dict[str, np.ndarray]:
-    """Goal positions (m, 2) per group from the run's config (pose, poses or path)."""
-    import yaml
+    """Goal positions (m, 2) per group from the run's config (config.Goal.group_poses)."""
+    from swarm.config import Goal, convert
 
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
     out = {}
-    for g in cfg["agents"]:
-        goal = g.get("goal") or {}
-        poses = goal.get("path") or goal.get("poses") or ([goal["pose"]] if goal.get("pose") else [])
-        if poses:
-            out[g["group"]] = np.asarray([p[:2] for p in poses], dtype=float)
+    for g in run_config(run)["agents"]:
+        if g.get("goal"):
+            poses = convert(g["goal"], Goal, ["goal"]).group_poses()
+            if poses:
+                out[g["group"]] = np.asarray([p[:2] for p in poses], dtype=float)
     return out
 
 
 def paths_figure(run: RunData):
-    """Top view of every robot's path (x east, y north): start as a circle, end as a triangle,
-    goal positions as crosses (a path goal joined by a dashed line)."""
+    """Top view of every robot's path (x east, y north), one colour each: start as a circle, end
+    as a triangle (on the path's line, so a robot that stays put still shows in the legend's
+    style), goal positions as black crosses (a path goal joined by a dashed line)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
-    cmap = plt.get_cmap("tab10")
+    colour = agent_colours(run)
     goals = _goals(run)
-    for gi, g in enumerate(run.meta["groups"]):
+    for g in run.meta["groups"]:
         s = run.states(g["name"])
         for j in range(g["count"]):
-            c = cmap((gi * 3 + j) % 10)
-            ax.plot(s[:, j, 0], s[:, j, 1], color=c, lw=1, label=f"{g['name']}_{j}" if g["count"] * len(run.meta["groups"]) <= 10 else None)
+            aid = f"{g['name']}_{j}"
+            c = colour[aid]
+            ax.plot(s[:, j, 0], s[:, j, 1], "-^", color=c, lw=1, ms=6, markevery=[len(s) - 1], label=aid)
             ax.plot(s[0, j, 0], s[0, j, 1], "o", color=c, ms=4)
-            ax.plot(s[-1, j, 0], s[-1, j, 1], "^", color=c, ms=6)
-        if g["name"] in goals:
-            G = goals[g["name"]]
-            ax.plot(G[:, 0], G[:, 1], "x--" if len(G) > 1 else "x", color="k", ms=8, lw=0.6, alpha=0.7)
+    first = True
+    for name, G in goals.items():
+        ax.plot(G[:, 0], G[:, 1], "x--" if len(G) > 1 else "x", color="k", ms=8, lw=0.6, alpha=0.7,
+                label="goals" if first else None)
+        first = False
     ax.set_xlabel("x [m] (east)")
     ax.set_ylabel("y [m] (north)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{run.meta['name']}: paths (o start, ^ end, x goal)")
+    ax.set_title(f"{run.meta['name']}: paths (o start, ^ end{', x goal' if goals else ''})")
     ax.grid(alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7, loc="best")
+    legend_outside(ax)
     return fig
 
 
 def plot_paths(run: RunData, out: Path) -> Path:
     """Top view of every robot's path (x east, y north), start as a circle, end as a triangle."""
-    plt = pyplot()
-    fig = paths_figure(run)
-    p = out / "paths.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return p
+    return save(paths_figure(run), out / "paths.png")
 
 
 def link_counts(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -124,17 +217,15 @@ def plot_links(run: RunData, out: Path) -> Path | None:
     plt = pyplot()
     _k, edges, dropped = link_counts(run)
     fig, ax = plt.subplots(figsize=(7, 2.6))
-    ax.step(run["t"], edges, where="post", label="graph edges")
-    ax.step(run["t"], dropped, where="post", label="dropped links", color="tab:red")
+    c_edges, c_dropped = distinct(4)[0], distinct(4)[3]
+    ax.step(run["t"], edges, where="post", label="graph edges", color=c_edges)
+    ax.step(run["t"], dropped, where="post", label="dropped links", color=c_dropped)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("count")
-    ax.set_title(f"{run.meta['name']}: communication")
+    ax.set_ylabel("links [-]")
+    ax.set_title(f"{run.meta['name']}: communication graph (edges in range, messages lost)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    p = out / "links.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return p
+    return save(fig, out / "links.png")
 
 
 def plot_altitude(run: RunData, out: Path) -> Path | None:
@@ -143,37 +234,39 @@ def plot_altitude(run: RunData, out: Path) -> Path | None:
     if not flying:
         return None
     plt = pyplot()
+    colour = agent_colours(run)
     fig, ax = plt.subplots(figsize=(7, 2.6))
     for g in flying:
         s = run.states(g["name"])
         for j in range(g["count"]):
-            ax.plot(run["t"], s[:, j, 2], lw=1, label=f"{g['name']}_{j}")
+            aid = f"{g['name']}_{j}"
+            ax.plot(run["t"], s[:, j, 2], lw=1, color=colour[aid], label=aid)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("z [m] (up)")
+    ax.set_title(f"{run.meta['name']}: height of the flying bodies")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    p = out / "altitude.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return p
+    legend_outside(ax)
+    return save(fig, out / "altitude.png")
 
 
 def plot_metrics(run: RunData, out: Path) -> Path | None:
+    """Each metric of the run over time, one panel each, with its unit."""
+    from swarm.metrics import METRICS
+
     names = [k for k in run.arrays if k.startswith("metric_")]
     if not names:
         return None
     plt = pyplot()
     t = run["t"]
-    fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.2 * len(names)), sharex=True, squeeze=False)
-    for ax, key in zip(axes[:, 0], names):
-        ax.plot(t, run[key])
-        ax.set_ylabel(key[len("metric_"):])
+    fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.2 * len(names) + 0.4), sharex=True, squeeze=False)
+    for ax, key, c in zip(axes[:, 0], names, distinct(len(names))):
+        metric = key[len("metric_"):]
+        ax.plot(t, run[key], color=c)
+        ax.set_ylabel(unit_label(metric, METRICS[metric].unit if metric in METRICS else "?"), fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
-    p = out / "metrics.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return p
+    fig.suptitle(f"{run.meta['name']}: metrics over time")
+    return save(fig, out / "metrics.png")
 
 
 def info_keys(run: RunData) -> list[str]:
@@ -188,24 +281,32 @@ def plot_info(run: RunData, out: Path, per_page: int = 8) -> Path | None:
 
 
 def plot_info_pages(run: RunData, out: Path, per_page: int = 8) -> list[Path]:
-    """Every scalar ``info`` quantity over time, one panel each, one line per agent; more than
-    ``per_page`` quantities continue in info_2.png, info_3.png, ..."""
+    """Every scalar ``info`` quantity over time, one panel each, one line per agent that logs it
+    (its colour the same on every panel, named in the legend); more than ``per_page``
+    quantities continue in info_2.png, info_3.png, ..."""
     keys = info_keys(run)
     plt = pyplot()
     t = run["t"]
+    ids = list(run.meta["ids"])
+    colour = agent_colours(run)
+    behaviours = behaviours_of(run) if (run.folder / "config.yaml").exists() else []
     pages: list[Path] = []
+    n_pages = math.ceil(len(keys) / per_page)
     for page, lo in enumerate(range(0, len(keys), per_page)):
         chunk = keys[lo:lo + per_page]
-        fig, axes = plt.subplots(len(chunk), 1, figsize=(7, 2.0 * len(chunk)), sharex=True, squeeze=False)
+        fig, axes = plt.subplots(len(chunk), 1, figsize=(7, 2.0 * len(chunk) + 0.5), sharex=True, squeeze=False)
         for ax, key in zip(axes[:, 0], chunk):
-            ax.plot(t, run[key], lw=0.8)
-            ax.set_ylabel(key[len("info_"):])
+            a = run[key]
+            for i, aid in enumerate(ids[: a.shape[1]]):
+                if np.isfinite(a[:, i]).any():
+                    ax.plot(t, a[:, i], lw=0.8, color=colour[aid], label=aid)
+            name = key[len("info_"):]
+            ax.set_ylabel(unit_label(name, info_unit(name, behaviours)), fontsize=8)
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("t [s]")
-        p = out / ("info.png" if page == 0 else f"info_{page + 1}.png")
-        fig.savefig(p, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        pages.append(p)
+        figure_legend(fig, axes)
+        fig.suptitle(f"{run.meta['name']}: logged info per agent" + (f" (page {page + 1} of {n_pages})" if n_pages > 1 else ""))
+        pages.append(save(fig, out / ("info.png" if page == 0 else f"info_{page + 1}.png")))
     return pages
 
 

@@ -17,10 +17,9 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import yaml
 
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for
+from swarm.viz.plots import figure_for, run_config, runs
 
 
 def figures_for(*behaviours: str) -> Callable:
@@ -36,9 +35,9 @@ def figures_for(*behaviours: str) -> Callable:
 
 def behaviour_groups(run: RunData, behaviour: str) -> tuple[dict, list[tuple[dict, dict]]]:
     """(the run's config, [(group config, meta group {name, offset, count, ...})]) of the
-    groups that run ``behaviour``, in the config's order."""
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    return cfg, [(g, m) for g, m in zip(cfg["agents"], run.meta["groups"]) if g["behaviour"] == behaviour]
+    groups that run ``behaviour`` (alone or as a layer), in the config's order."""
+    cfg = run_config(run)
+    return cfg, [(g, m) for g, m in zip(cfg["agents"], run.meta["groups"]) if runs(g, behaviour)]
 
 
 def switch_times(t: np.ndarray, mode: np.ndarray, after_nan: bool = True) -> np.ndarray:
@@ -57,13 +56,13 @@ def mark_switches(ax, times: np.ndarray, **style) -> None:
         ax.axvline(ts, **{"lw": 0.6, "ls": ":", **style})
 
 
-def image_tracks(ax, tr: np.ndarray, cam: dict, lw: float = 0.6, margin: float = 40) -> None:
-    """Trajectories ``tr`` (n, points, 2) in pixels, NaN where unseen: o the first sighting,
-    x the last, the image border ``cam`` (width, height) as a frame, v axis down."""
+def image_tracks(ax, tr: np.ndarray, cam: dict, lw: float = 0.6, margin: float = 40, colour="tab:blue") -> None:
+    """Trajectories ``tr`` (n, points, 2) in pixels, NaN where unseen, in ``colour``: o the first
+    sighting, x the last, the image border ``cam`` (width, height) as a frame, v axis down."""
     from matplotlib.patches import Rectangle
 
     for f in range(tr.shape[1]):
-        ax.plot(tr[:, f, 0], tr[:, f, 1], "-", lw=lw, color="tab:blue")
+        ax.plot(tr[:, f, 0], tr[:, f, 1], "-", lw=lw, color=colour)
         ok = np.flatnonzero(np.isfinite(tr[:, f, 0]))
         if len(ok):
             ax.plot(*tr[ok[0], f], "o", ms=2.5, color="tab:gray")
@@ -72,3 +71,5 @@ def image_tracks(ax, tr: np.ndarray, cam: dict, lw: float = 0.6, margin: float =
     ax.set_xlim(-margin, cam["width"] + margin)
     ax.set_ylim(cam["height"] + margin, -margin)
     ax.set_aspect("equal")
+    ax.set_xlabel("u [px] (right)")
+    ax.set_ylabel("v [px] (down)")

@@ -11,18 +11,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for, pyplot
+from swarm.viz.plots import agent_colours, figure_for, legend_outside, params_of, pyplot, run_config, runs, save
 
 
 def _truth_in_anchor(run: RunData, anchor: int, k_row: int) -> tuple[np.ndarray, np.ndarray]:
     from swarm.config import validate
     from swarm.runtime.tick import build_world
 
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    world = build_world(validate(cfg))
+    world = build_world(validate(run_config(run)))
     g = run.meta["groups"][0]["name"]
     P = run.states(g)[k_row]
     a = P[anchor]
@@ -35,8 +33,8 @@ def _truth_in_anchor(run: RunData, anchor: int, k_row: int) -> tuple[np.ndarray,
 
 @figure_for("map_merging")
 def merged_map_figure(run: RunData, out: Path, iterations: tuple[int, ...] = (5, 20)) -> list[Path]:
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    anchor = int(cfg["agents"][0]["params"].get("anchor", 0))
+    gcfg = next(g for g in run_config(run)["agents"] if runs(g, "map_merging"))
+    anchor = int(params_of(gcfg, "map_merging").get("anchor", 0))
     it = run["info_mm_iter"][:, anchor]
     plt = pyplot()
     fig, axes = plt.subplots(1, len(iterations), figsize=(6 * len(iterations), 5.5), squeeze=False)
@@ -52,34 +50,35 @@ def merged_map_figure(run: RunData, out: Path, iterations: tuple[int, ...] = (5,
         informed = run["info_mm_informed"][r] > 0
         ax.plot(lm[:, 0], lm[:, 1], "+", color="0.6", ms=5, label="true landmarks")
         ok = ~np.isnan(pts[:, 0])
-        ax.plot(pts[ok, 0], pts[ok, 1], "o", mfc="none", color="tab:blue", ms=5, label=f"merged map ({ok.sum()} landmarks)")
+        ax.plot(pts[ok, 0], pts[ok, 1], "o", mfc="none", color="tab:blue", ms=5, label="merged map")
         ax.plot(robots[:, 0], robots[:, 1], "ks", ms=6, label="true robots")
         ax.plot(poses[informed, 0], poses[informed, 1], "r^", ms=7, label="estimated robots")
-        ax.set_title(f"({'ab'[list(iterations).index(n)]}) merged map after {n} iterations")
+        ax.set_title(f"({'ab'[list(iterations).index(n)]}) merged map after {n} iterations ({ok.sum()} landmarks)")
         ax.set_xlabel("x [m] (anchor frame)")
-        ax.set_ylabel("y [m]")
+        ax.set_ylabel("y [m] (anchor frame)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-    p = out / "merged_map.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return [p]
+    fig.suptitle(f"{run.meta['name']}: the anchor robot's merged map")
+    return [save(fig, out / "merged_map.png")]
 
 
 @figure_for("data_association")
 def association_phases(run: RunData, out: Path) -> list[Path]:
     plt = pyplot()
     t = run["t"]
+    colour = agent_colours(run)
     fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    axes[0].plot(t, run["info_phase"], lw=0.8)
-    axes[0].set_ylabel("phase (0 exch .. 3 done)")
-    axes[1].plot(t, run["info_kept"], lw=0.8)
-    axes[1].set_ylabel("links kept")
+    for key, ax in (("info_phase", axes[0]), ("info_kept", axes[1])):
+        a = run[key]
+        for i, aid in enumerate(run.meta["ids"]):
+            if np.isfinite(a[:, i]).any():
+                ax.plot(t, a[:, i], lw=0.8, color=colour[aid], label=aid)
+    axes[0].set_ylabel("phase [-] (0 exchange .. 3 done)")
+    axes[1].set_ylabel("links kept [-]")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
-    p = out / "association_phases.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return [p]
+    legend_outside(axes[0])
+    fig.suptitle(f"{run.meta['name']}: association protocol per robot")
+    return [save(fig, out / "association_phases.png")]

@@ -17,7 +17,7 @@ import numpy as np
 from agents.multi.epipole_geometry import wrap
 from swarm.metrics.core import circular_spread
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for, pyplot
+from swarm.viz.plots import agent_colours, figure_for, legend_outside, params_of, pyplot, run_config, runs, save
 
 
 def _planar_group(run: RunData) -> tuple[str, int]:
@@ -30,13 +30,11 @@ def _planar_group(run: RunData) -> tuple[str, int]:
 
 def _focal(run: RunData) -> float:
     """beta of the run (or the camera's fx when calibrated), to scale the epipoles."""
-    import yaml
-
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
-    for g in cfg["agents"]:
-        if g["behaviour"] == "epipole_consensus":
-            beta = g["params"].get("beta")
-            cam = g["sensors"].get(g["params"].get("camera", "camera"), {})
+    for g in run_config(run)["agents"]:
+        if runs(g, "epipole_consensus"):
+            p = params_of(g, "epipole_consensus")
+            beta = p.get("beta")
+            cam = g["sensors"].get(p.get("camera", "camera"), {})
             return float(beta if beta else cam.get("fx", 500.0))
     return 500.0
 
@@ -67,16 +65,20 @@ def epicons_figures(run: RunData, out: Path) -> list[Path]:
     if "info_pair_w" not in run.arrays:
         return []
     plt = pyplot()
-    name, _ = _planar_group(run)
+    name, off = _planar_group(run)
     t = run["t"]
     th = run.states(name)[:, :, 2]
+    colour = agent_colours(run)
+    ids = run.meta["ids"]
     paths = []
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     final = np.arctan2(np.sin(th[-1]).mean(), np.cos(th[-1]).mean())
-    a1.plot(t, np.degrees(wrap(th - final)), lw=0.9)
+    for j in range(th.shape[1]):
+        a1.plot(t, np.degrees(wrap(th[:, j] - final)), lw=0.9, color=colour[ids[off + j]], label=ids[off + j])
     a1.set_ylabel("heading - final mean [deg]")
     a1.grid(alpha=0.3)
+    legend_outside(a1)
     spread = np.array([np.degrees(circular_spread(row)) for row in th])
     a2.semilogy(t, np.maximum(spread, 1e-6), color="k")
     a2.axhline(1.0, color="r", ls="--", lw=0.8, label="1 deg")
@@ -85,33 +87,31 @@ def epicons_figures(run: RunData, out: Path) -> list[Path]:
     a2.legend()
     a2.grid(alpha=0.3, which="both")
     a1.set_title(f"{run.meta['name']}: epipole-based attitude consensus")
-    p = out / "epicons_headings.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save(fig, out / "epicons_headings.png"))
 
     nbr, d, w = run["info_pair_nbr"], run["info_pair_d"], run["info_pair_w"]
     fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
     n, slots = nbr.shape[1], nbr.shape[2]
     for i in range(n):
+        named = False
         for c in range(slots):
             if np.isfinite(nbr[:, i, c]).any():
-                axes[0].plot(t, np.degrees(d[:, i, c]), lw=0.5)
-                axes[1].plot(t, np.degrees(w[:, i, c]), lw=0.5)
+                label = None if named else ids[i]
+                axes[0].plot(t, np.degrees(d[:, i, c]), lw=0.5, color=colour[ids[i]], label=label)
+                axes[1].plot(t, np.degrees(w[:, i, c]), lw=0.5, color=colour[ids[i]], label=label)
+                named = True
     axes[0].set_ylabel("d_ij [deg]")
     axes[1].set_ylabel("w_ij [deg]")
     te, err = true_pair_error(run)
     if len(te):
-        axes[2].semilogy(te, np.maximum(err, 1e-9), ".", ms=1.5)
+        axes[2].semilogy(te, np.maximum(err, 1e-9), ".", ms=1.5, color="k")
     axes[2].set_ylabel("|w_ij - theta_ij| [deg]")
     axes[2].set_xlabel("t [s]")
     for a in axes:
         a.grid(alpha=0.3)
-    axes[0].set_title("per-link quantities (one line per robot and neighbour slot)")
-    p = out / "epicons_pairs.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    paths.append(p)
+    legend_outside(axes[0])
+    axes[0].set_title(f"{run.meta['name']}: per-link quantities (robot i's colour, one line per neighbour slot)")
+    paths.append(save(fig, out / "epicons_pairs.png"))
 
     scale = _focal(run)
     eij, eji = run["info_pair_e_ij"].ravel(), run["info_pair_e_ji"].ravel()
@@ -123,11 +123,8 @@ def epicons_figures(run: RunData, out: Path) -> list[Path]:
     fig.colorbar(sc, ax=ax, label="|d_ij| [deg]")
     ax.axhline(0, color="k", lw=0.5)
     ax.axvline(0, color="k", lw=0.5)
-    ax.set_xlabel(f"arctan(e_ij / {scale:g} px) [deg]")
-    ax.set_ylabel(f"arctan(e_ji / {scale:g} px) [deg]")
-    ax.set_title("epipoles: same sign => |d_ij| < 90 deg")
-    p = out / "epicons_epipoles.png"
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    paths.append(p)
+    ax.set_xlabel(f"epipole of j in i's image: arctan(e_ij / {scale:g} px) [deg]")
+    ax.set_ylabel(f"epipole of i in j's image: arctan(e_ji / {scale:g} px) [deg]")
+    ax.set_title(f"{run.meta['name']}: epipoles of each link (same sign => |d_ij| < 90 deg)")
+    paths.append(save(fig, out / "epicons_epipoles.png"))
     return paths
