@@ -134,7 +134,8 @@ class SceneView:
                 self.targets[(gi, ti, 1)] = s.add_batched_meshes_simple(
                     f"/robots/targets/{g.name}_{ti}/board", tv, tf[~is_disc], q[sl], p[sl], batched_colors=(250, 250, 250),
                     side="double", flat_shading=True, lod="off", cast_shadow=False, receive_shadow=False)
-        self.names = [s.add_label(f"/names/{a}", a, position=tuple(p[i] + self._name_lift()), anchor="bottom-center")
+        self._name_at = p + self._name_lift()
+        self.names = [s.add_label(f"/names/{a}", a, position=tuple(self._name_at[i]), anchor="bottom-center")
                       for i, a in enumerate(self.ids)]
         for ri, rig in enumerate(self.rigs):
             g = self.groups[rig.group]
@@ -218,6 +219,20 @@ class SceneView:
                 s.add_batched_axes(f"/goals/{g.group}/reference", wxyz(Tr[:, :3, :3]), Tr[:, :3, 3],
                                    axes_length=1.2 * size, axes_radius=0.03 * size)
 
+    def _draw_names(self, pos: np.ndarray, info: list[dict[str, Any] | None] | None) -> None:
+        """Move a robot's name when the robot has moved by 5% of its size since the name was
+        placed (one message per label: most frames move few of them), and set its text when its
+        phase changes."""
+        top = pos + self._name_lift()
+        moved = np.flatnonzero(np.max(np.abs(top - self._name_at), axis=1) > 0.05 * self.size)
+        for i in moved:
+            self.names[i].position = top[i]
+        self._name_at[moved] = top[moved]
+        for i, h in enumerate(self.names):
+            text = agent_label(self.ids[i], info[i] if info else None, self.phases[i])
+            if text != self._names[i]:
+                h.text = self._names[i] = text
+
     # -- per frame -------------------------------------------------------------------------
     def set_layer(self, name: str, on: bool) -> None:
         if name in self.layer and self.visible.get(name) != on:
@@ -249,12 +264,7 @@ class SceneView:
                     self._set_segments(self.trails[gi], seg, None if same else col)
                     self._trail_shape[gi] = seg.shape
             if on["names"]:
-                lift = self._name_lift()
-                for i, h in enumerate(self.names):
-                    h.position = pos[i] + lift
-                    text = agent_label(self.ids[i], fr.info[i] if fr.info else None, self.phases[i])
-                    if text != self._names[i]:
-                        h.text = self._names[i] = text
+                self._draw_names(pos, fr.info)
             if on["frustums"]:
                 for ri, rig in enumerate(self.rigs):
                     g = self.groups[rig.group]

@@ -194,7 +194,8 @@ def test_every_robot_is_named_and_a_composite_shows_its_phase():
     assert texts[-1] == ["robot_0 · halt", "robot_1 · halt", "robot_2 · halt"]
     # the phase switches after the composite's 5th step: the label follows its info["phase"]
     assert [t[0] for t in texts].index("robot_0 · halt") == 5
-    np.testing.assert_allclose(np.asarray(v.scene.names[1].position)[:2], sim.world.positions()[1, :2], atol=1e-6)
+    # a name follows its robot to within 5% of the robot's size (it moves when the robot has moved that far)
+    np.testing.assert_allclose(np.asarray(v.scene.names[1].position)[:2], sim.world.positions()[1, :2], atol=0.05 * v.scene.size)
     md = info_markdown(v.last.decisions[0].info, v.phases[0])
     assert "| **phase** | **halt** (2 of 2) |" in md
 
