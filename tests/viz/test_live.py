@@ -268,3 +268,47 @@ def test_without_hold_the_view_closes_with_the_run(raw):
     sim.run()
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", v.port), timeout=2).close()
+
+
+def test_cli_holds_the_view_after_the_run_until_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    port = free_port()
+    cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", str(port), "--quiet",
+           "--steps", "5", "--out", str(tmp_path / "run")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[2])
+    try:
+        lines = []
+        while not lines or "until Ctrl-C" not in lines[-1]:
+            line = proc.stdout.readline()
+            assert line, ("".join(lines), proc.stderr.read())
+            lines.append(line)
+        assert lines[-1] == f"live view: the run has ended; http://127.0.0.1:{port} stays up until Ctrl-C (--no-hold: exit at the end)\n"
+        assert any(line.startswith("run log: ") for line in lines)  # the summary came first
+        import urllib.request
+
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=5) as page:  # a tab opened late
+            assert page.status == 200 and b"<html" in page.read(2000).lower()
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+        assert proc.stderr.read() == "" and proc.stdout.read() == ""
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_cli_no_hold_exits_at_the_end(tmp_path, capsys):
+    from swarm.cli import main
+
+    port = free_port()
+    assert main(["run", "heading_consensus", "--view", "--no-hold", "--port", str(port), "--quiet", "--steps", "3",
+                 "--out", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr().out
+    assert f"live view: http://127.0.0.1:{port}" in out and "until Ctrl-C" not in out
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=2).close()

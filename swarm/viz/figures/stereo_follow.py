@@ -11,7 +11,7 @@ from swarm.runtime.runlog import RunData
 from swarm.viz.colours import distinct
 from swarm.viz.plots import agent_colours, figure_for, params_of, pyplot, run_config, runs, save
 
-ESTIMATE, TRUTH, V, W = distinct(4)
+ESTIMATE, TRUTH, V, W, LEAD = distinct(5)
 
 
 def _follower(run: RunData) -> tuple[int, float, str]:
@@ -32,7 +32,8 @@ def _col(run: RunData, key: str, i: int) -> np.ndarray | None:
 
 @figure_for("stereo_follower")
 def stereo_follow_figures(run: RunData, out: Path) -> list[Path]:
-    """stereo_follow.png: d (stereo and true) with d_d, d - d_d, phi, (v, w); and the paths."""
+    """stereo_follow.png: d (stereo and true) with d_d, d - d_d, phi, (v, w) and the leader
+    feed-forward L_d; and the paths."""
     plt = pyplot()
     i, d_d, ctrl = _follower(run)
     t = np.asarray(run["t"])  # world time after each step: the truth metrics
@@ -55,7 +56,8 @@ def stereo_follow_figures(run: RunData, out: Path) -> list[Path]:
     if "metric_stereo_follow_angle" in run.arrays:
         ax[2].plot(t, run["metric_stereo_follow_angle"], lw=1, color=TRUTH, label="true")
     ax[2].set_ylabel("phi [deg] (> 0 right)")
-    for key, lab, scale, colour in (("info_v", "v [mm/s]", 1000.0, V), ("info_w", "w [deg/s]", 180.0 / np.pi, W)):
+    for key, lab, scale, colour in (("info_v", "v [mm/s]", 1000.0, V), ("info_w", "w [deg/s]", 180.0 / np.pi, W),
+                                    ("info_lead_d", "feed-forward L_d [mm/s]", 1000.0, LEAD)):
         c = _col(run, key, i)
         if c is not None:
             ax[3].step(t_img, scale * c, where="post", lw=1, color=colour, label=lab)
