@@ -26,7 +26,7 @@ from swarm.runtime.runlog import RunData, load_run
 from swarm.view_options import LAYERS, ViewOptions
 from swarm.viz.cameras import camera_image
 from swarm.viz.live import view_options
-from swarm.viz.panel import NO_AGENT, Panel, speed_label
+from swarm.viz.panel import Panel, speed_label
 from swarm.viz.panel_text import info_markdown, messages_markdown, number, phase_tables
 from swarm.viz.scene import Frame, SceneView
 from swarm.viz.server import start_server, stop_server, url
@@ -173,7 +173,7 @@ class Replayer:
         elif op == "layer" and cmd[1] in LAYERS:
             self.scene.set_layer(cmd[1], bool(cmd[2]))
         elif op == "select":
-            self.selected = self.ids.index(cmd[1]) if cmd[1] in self.ids and cmd[1] != NO_AGENT else None
+            self.selected = self.ids.index(cmd[1]) if cmd[1] in self.ids else None  # NO_AGENT: none
         elif op != "connected":
             return False
         return True
