@@ -19,7 +19,7 @@ from viz_support import free_port, wait_for
 
 pytestmark = pytest.mark.skipif(chromium_path() is None, reason="chromium is not installed (CI installs it: apt-get install chromium)")
 
-ROBOT_RGB = (31, 119, 180)  # swarm.viz.scene3d.PALETTE[0], the first group's colour
+ROBOT_RGB = (31, 119, 180)  # swarm.viz.colours.PALETTE[0], the first group's colour
 
 
 def logged_steps(folder: Path) -> tuple[int, int]:
