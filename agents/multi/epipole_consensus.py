@@ -9,8 +9,9 @@ Hu, Sagues); the equations, frames and the derivations are in
    SIFT/ORB keypoints of the rendered image (``features: image``, needs ``render: true``);
 2. broadcasts them (:class:`EpipoleConsensusFeatures`, stamped with the image's step k);
 3. for every neighbour j whose features arrived, matches descriptors (mutual nearest
-   neighbours, never true ids), estimates F_ij robustly (agents.vision.fundamental: RANSAC, then
-   the normalised 8-point on all its inliers in float64, symmetric in i and j), takes
+   neighbours, never true ids), estimates F_ij robustly (agents.vision.fundamental: the
+   normalised 8-point in float64 on every match when it leaves them all within
+   ``ransac_threshold``, else USAC RANSAC and the 8-point on its inliers; symmetric in i and j), takes
    the epipoles e_ij, e_ji from the null spaces of F_ij and F_ij^T, and computes
    d_ij = arctan(e_ij / beta) - arctan(e_ji / beta);
 4. turns by w_i = K sum_j w_ij (slides' frame, theta clockwise seen from above), applied as the
@@ -56,7 +57,7 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.multi.epipole_geometry import assumed_intrinsics, mutual_nearest, relative_heading, slides_to_framework_rate
 from agents.observations import CameraReading, Observation
 from agents.vision.features import Features, detect_and_describe, match_features
-from agents.vision.fundamental import eight_point, estimate_fundamental_robust
+from agents.vision.fundamental import eight_point, estimate_fundamental_robust, sampson_distance
 from comms.messages import Message
 
 
@@ -137,12 +138,40 @@ class EpipoleConsensus(Behaviour):
         return own[0][i1], nbr[0][i2]
 
     # -- the law --------------------------------------------------------------------------
+    def _fundamental(self, x1: np.ndarray, x2: np.ndarray, seed: int) -> tuple[np.ndarray | None, np.ndarray]:
+        """(F with x2^T F x1 = 0, or None, inlier mask): the normalised 8-point on the inliers of
+        a robust fit. When the 8-point on every match already leaves each within
+        ``ransac_threshold`` (Sampson distance), every match is an inlier and that is the fit
+        (RANSAC would find the same consensus set and the same refit); otherwise USAC RANSAC
+        (agents.vision.fundamental, seeded by ``seed``) and the 8-point on its inliers, in
+        float64 (OpenCV's RANSAC works in float32)."""
+        p = self.params
+        none = np.zeros(len(x1), bool)
+        try:
+            F = eight_point(x1, x2)
+        except ValueError:
+            return None, none  # degenerate matches: so is any subset of them
+        inl = sampson_distance(F, x1, x2) < p.ransac_threshold
+        if inl.all():
+            return F, inl
+        try:
+            _, inl = estimate_fundamental_robust(x1, x2, "ransac", p.ransac_threshold, 0.999, p.ransac_iters,
+                                                 np.random.default_rng(seed))
+        except ValueError:
+            return None, none
+        if inl.sum() < max(p.min_inliers, 8):
+            return None, inl
+        try:
+            return eight_point(x1[inl], x2[inl]), inl
+        except ValueError:
+            return None, inl
+
     def _pair(self, cam: CameraReading, own: tuple[np.ndarray, np.ndarray], msg: EpipoleConsensusFeatures):
         """The pair estimate (or None when the views do not share enough) and the inlier count.
 
         Both robots of a pair solve the *same* problem: the robot with the lower index is image 1
-        for the matching, RANSAC (seeded by the pair and the step) and the 8-point refit; the other
-        robot transposes F. So without noise the two get the same F and the same inliers.
+        for the matching, the fit (RANSAC seeded by the pair and the step) and the 8-point refit;
+        the other robot transposes F. So without noise the two get the same F and the same inliers.
         """
         p = self.params
         nbr = (np.asarray(msg.uv, float), np.asarray(msg.desc))
@@ -151,17 +180,9 @@ class EpipoleConsensus(Behaviour):
         x1, x2 = self._match(first, second)
         if len(x1) < p.min_inliers:
             return None, len(x1)
-        seed = (msg.k * 1_000_003 + min(i, j) * 1009 + max(i, j)) % (2**31)
-        try:
-            F, inl = estimate_fundamental_robust(x1, x2, "ransac", p.ransac_threshold, 0.999, p.ransac_iters, seed)
-        except (ValueError, cv2.error):
-            return None, 0
+        F, inl = self._fundamental(x1, x2, (msg.k * 1_000_003 + min(i, j) * 1009 + max(i, j)) % (2**31))
         n_in = int(inl.sum())
-        if n_in < p.min_inliers or n_in < p.min_inlier_ratio * len(x1):
-            return None, n_in
-        try:  # least squares on every inlier, in float64 (OpenCV's RANSAC works in float32)
-            F = eight_point(x1[inl], x2[inl])
-        except ValueError:
+        if F is None or n_in < p.min_inliers or n_in < p.min_inlier_ratio * len(x1):
             return None, n_in
         x_own, x_nbr = (x1[inl], x2[inl]) if i < j else (x2[inl], x1[inl])
         F_own = F if i < j else F.T                     # x_nbr^T F_own x_own = 0

@@ -18,8 +18,10 @@ Source: 000_591438af36df7527.txt, slide "Features": Harris corner extractor, lin
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -198,19 +200,184 @@ def descriptor_distances(d1: np.ndarray, d2: np.ndarray, method: str = "exact") 
     raise ValueError(f"method must be 'exact' or 'gram', got {method!r}")
 
 
-@lru_cache(maxsize=8)
-def _matcher(norm: int) -> cv2.BFMatcher:
-    return cv2.BFMatcher(norm, crossCheck=False)
+# unit roundoff of float32, and the size of one matrix product below which BLAS stays on one
+# thread (OpenBLAS: 2^19 multiply-adds; a threaded product of a few hundred rows on a busy 2-core
+# machine was measured 30x slower than the same product in single-threaded blocks)
+_U32 = float(np.finfo(np.float32).eps) / 2
+_BLOCK_MACS = 1 << 19
+_SCRATCH = threading.local()
 
 
-def _two_nearest(q: np.ndarray, t: np.ndarray, norm: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scratch(slot: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    """A work array of ``shape`` reused from call to call (one per thread and slot, grown as
+    needed; its contents are garbage). A fresh array of a few hundred kB per call costs more in
+    page faults than the arithmetic done in it, as the allocator hands the memory back each time."""
+    n = int(np.prod(shape))
+    buf = getattr(_SCRATCH, slot, None)
+    if buf is None or buf.size < n or buf.dtype != dtype:
+        buf = np.empty(max(n, 4096), dtype)
+        setattr(_SCRATCH, slot, buf)
+    return buf[:n].reshape(shape)
+
+
+def _product(A: np.ndarray, BT: np.ndarray) -> np.ndarray:
+    """A @ BT in float32 (into a scratch array), in row blocks of at most ``_BLOCK_MACS``
+    multiply-adds."""
+    out = _scratch("product", (A.shape[0], BT.shape[1]), np.float32)
+    per = max(1, _BLOCK_MACS // max(1, BT.shape[0] * BT.shape[1]))
+    for s in range(0, A.shape[0], per):
+        np.matmul(A[s : s + per], BT, out=out[s : s + per])
+    return out
+
+
+def _squared(aT: np.ndarray, bT: np.ndarray, r: np.ndarray | None, c: np.ndarray) -> np.ndarray:
+    """Squared L2 distances of the pairs (column r of aT, column c of bT), aT (D, m1) and bT
+    (D, m2) float64 (r None: every column of aT, in order), each summed along D in order (a
+    sequential sum per pair, as scipy's cdist: the same numbers, bit for bit)."""
+    diff = aT - bT[:, c] if r is None else aT[:, r] - bT[:, c]
+    diff *= diff
+    return np.add.accumulate(diff, axis=0, out=diff)[-1].copy()
+
+
+def _nearest(seg: np.ndarray, other: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment id of ``seg`` (sorted, each id once or more): the ``other`` index of the
+    smallest ``e`` (the lowest index among equal values), that value, and the second-smallest
+    (inf for a segment of one)."""
+    order = np.lexsort((other, e, seg))
+    s, o, v = seg[order], other[order], e[order]
+    start = np.flatnonzero(np.concatenate(([True], s[1:] != s[:-1])))
+    nxt = np.minimum(start + 1, len(s) - 1)
+    return o[start], v[start], np.where((start + 1 < len(s)) & (s[nxt] == s[start]), v[nxt], np.inf)
+
+
+class _Nearest:
+    """Exact nearest column of each row of float32 squared distances ``q`` (n, m) (or of the rows
+    ``sub``, indices that may repeat), from the float32 candidates and exact re-checks.
+
+    ``eps`` (n,) bounds |q - exact squares / unit|. Per row: j0 the float32 argmin, j1 the
+    runner-up. When no other index lies within 2 eps of the float32 minimum, j0 is the exact
+    nearest; with ``second``, when moreover no third index lies within 2 eps of j1's value, j1 is
+    the exact second nearest, whose squared distance is then known to lie in unit * [q_j1 - eps,
+    q_j1 + eps] (``lo``, ``hi``; :meth:`exact_second` computes it where a decision needs it).
+    Other rows are scanned in full on exact distances (lowest index on equal distances).
+    ``squared(rows, cols)`` gives exact squared distances (rows None: all, in order). Results:
+    ``j``, ``best`` (exact squared distance, when ``values``), ``lo`` and ``hi`` (with ``second``)."""
+
+    def __init__(self, q: np.ndarray, eps: np.ndarray, unit: float, second: bool, values: bool,
+                 sub: np.ndarray | None, squared: Callable[[np.ndarray | None, np.ndarray], np.ndarray]) -> None:
+        n, m = q.shape
+        rows = np.arange(n)
+        self.lines = rows if sub is None else sub
+        self.squared = squared
+        j0 = q.argmin(1)
+        if m == 1:
+            amb = np.zeros(n, bool)
+            j1, lo2 = j0, np.full(n, np.inf)
+        else:
+            lo = q[rows, j0]
+            q[rows, j0] = np.inf
+            j1 = q.argmin(1)
+            lo2 = q[rows, j1].astype(np.float64)
+            amb = lo2 <= lo + 2 * eps
+            if second and m > 2:
+                q[rows, j1] = np.inf
+                amb |= q[rows, q.argmin(1)] <= lo2 + 2 * eps
+                q[rows, j1] = lo2
+            q[rows, j0] = lo
+        if sub is not None:
+            j0, j1, lo2, amb, eps = j0[sub], j1[sub], lo2[sub], amb[sub], eps[sub]
+        self.j, self.j1 = j0.copy(), j1
+        self.best = squared(sub, j0) if values else None
+        self.lo = np.maximum(lo2 - eps, 0.0) * unit if second else None
+        self.hi = (lo2 + eps) * unit if second else None
+        k = np.flatnonzero(amb)
+        if len(k):
+            # every index that can be the nearest or the second nearest of those rows
+            rr, cc = np.nonzero(q[self.lines[k]] <= (lo2[k] + 2 * eps[k])[:, None])
+            jj, bb, ss = _nearest(rr, cc, squared(self.lines[k][rr], cc))
+            self.j[k] = jj
+            if values:
+                self.best[k] = bb
+            if second:
+                self.lo[k], self.hi[k] = ss, ss
+
+    def exact_second(self, idx: np.ndarray) -> np.ndarray:
+        """The exact second squared distance of the rows ``idx`` whose bounds differ (then j1's)."""
+        return self.squared(self.lines[idx], self.j1[idx])
+
+
+def _ratio_pass(best: np.ndarray, side: _Nearest, ratio: float, floor: float) -> np.ndarray:
+    """Lowe's test best < ratio * max(second, floor) (floor 0: against second) with the second
+    distance of ``side``; decided on its bounds where they decide it, on the exact value else."""
+    def limit(sq: np.ndarray) -> np.ndarray:
+        s = np.sqrt(sq)
+        return ratio * (np.maximum(s, floor) if floor > 0 else s)
+
+    ok = best < limit(side.lo)
+    unsure = np.flatnonzero(~ok & (best < limit(side.hi)))
+    if len(unsure):
+        ok[unsure] = best[unsure] < limit(side.exact_second(unsure))
+    return ok
+
+
+def _exact_matches(d1: np.ndarray, d2: np.ndarray, mutual: bool, ratio: float | None, ratio_floor: float,
+                   ratio_both: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(j, best, keep): for every row of d1 its exact L2 nearest row j of d2, that distance
+    (float64, bit for bit the float64 brute force's: sqrt(sum (a - b)^2) summed in order, as
+    scipy's cdist), and whether the pair passes the mutual and ratio tests of
+    :func:`match_descriptors`.
+
+    Squared distances come from one float32 product, [a, |a|^2, 1] . [-2 b, 1, |b|^2] (on the
+    descriptors scaled by a power of two to |a|, |b| <= 1: exact), whose error is below
+    eps = (2 D + 16) u32 (|a| + max |b|)^2 (u32 the unit roundoff: the rounding of the inputs to
+    float32, the D + 2 term dot product and its sum; about twice the worst case). Indices within
+    2 eps of a row's float32 minimum are its candidates: for well separated descriptors the argmin
+    alone, which is then the exact nearest. The distances that decide something are computed
+    again in float64 (the nearest, ambiguous windows, a second distance whose bounds do not
+    settle a ratio test), so the result is that of the float64 brute force, ties included
+    (:class:`_Nearest`)."""
+    aT = np.array(np.asarray(d1).T, dtype=np.float64, order="C")  # (D, m1)
+    bT = np.array(np.asarray(d2).T, dtype=np.float64, order="C")
+    D, m1 = aT.shape
+    m2 = bT.shape[1]
+    na, nb = np.einsum("ij,ij->j", aT, aT), np.einsum("ij,ij->j", bT, bT)
+    if not (np.isfinite(na).all() and np.isfinite(nb).all()):
+        raise ValueError("descriptors must be finite (no NaN or inf, squares below 1e308)")
+    big = max(float(na.max()), float(nb.max()))
+    scale = 2.0 ** -int(np.frexp(np.sqrt(big))[1]) if big > 0 else 1.0
+    A = np.empty((m1, D + 2), np.float32)
+    A[:, :D], A[:, D], A[:, D + 1] = aT.T * scale, na * scale**2, 1.0
+    BT = np.empty((D + 2, m2), np.float32)
+    BT[:D], BT[D], BT[D + 1] = bT * (-2.0 * scale), 1.0, nb * scale**2
+    sq = _product(A, BT)
+    k = (2 * D + 16) * _U32
+    ra, rb = np.sqrt(na) * scale, np.sqrt(nb) * scale
+    unit = 1.0 / scale**2
+    second = ratio is not None
+    near = _Nearest(sq, k * (ra + rb.max()) ** 2, unit, second, True, None, lambda r, c: _squared(aT, bT, r, c))
+    best = np.sqrt(near.best)
+    keep = _ratio_pass(best, near, ratio, ratio_floor) if second else np.ones(m1, bool)
+    if mutual or (second and ratio_both):
+        # the matched columns d2[j]: the nearest row of d1 to each (and its second distance), on
+        # the transposed squares (rows are faster to scan than columns)
+        sqT = cv2.transpose(sq, _scratch("transposed", (m2, m1), np.float32))
+        back = _Nearest(sqT, k * (ra.max() + rb) ** 2, unit, second and ratio_both, False, near.j,
+                        lambda c, r: _squared(bT, aT, c, r))
+        if mutual:
+            keep &= back.j == np.arange(m1)
+        if second and ratio_both:
+            keep &= _ratio_pass(best, back, ratio, ratio_floor)
+    return near.j, best, keep
+
+
+def _opencv_two_nearest(q: np.ndarray, t: np.ndarray, norm: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each row of q: (index of its nearest row of t, that distance, the second-nearest
-    distance or inf), by OpenCV's brute force (the nearest is the first of equals, as argmin)."""
-    knn = _matcher(norm).knnMatch(q, t, k=2)
-    j = np.fromiter((p[0].trainIdx for p in knn), np.int64, len(knn))
-    d1 = np.fromiter((p[0].distance for p in knn), np.float64, len(knn))
-    d2 = np.fromiter((p[1].distance if len(p) > 1 else np.inf for p in knn), np.float64, len(knn))
-    return j, d1, d2
+    distance or inf), by OpenCV's brute force (cv2.batchDistance, the kernel of
+    cv2.BFMatcher.knnMatch: the same numbers and the same order on ties, without DMatch objects)."""
+    dtype = cv2.CV_32S if norm in (cv2.NORM_HAMMING, cv2.NORM_HAMMING2) or (norm == cv2.NORM_L1 and q.dtype == np.uint8) else cv2.CV_32F
+    dist, idx = cv2.batchDistance(q, t, dtype, normType=norm, K=min(2, len(t)))
+    second = dist[:, 1].astype(np.float64) if dist.shape[1] > 1 else np.full(len(q), np.inf)
+    return idx[:, 0].astype(np.int64), dist[:, 0].astype(np.float64), second
 
 
 def match_descriptors(
@@ -241,13 +408,19 @@ def match_descriptors(
     * ``max_distance``: best <= max_distance (for a strict gate best < g, pass
       ``np.nextafter(g, -np.inf)``: the same test on floats).
 
-    ``metric``: ``"exact"`` or ``"gram"`` L2 on float64 (see :func:`descriptor_distances`), or an
-    OpenCV norm (``cv2.NORM_L2``, ``cv2.NORM_HAMMING``...) computed by ``cv2.BFMatcher`` on the
-    arrays as given (float32 or uint8), the numbers of OpenCV's own matcher.
+    ``metric``: ``"exact"`` (default): L2 of the float64 brute force, sqrt(sum (a - b)^2) per
+    pair (0 exactly for identical rows), found through one float32 matrix product and an exact
+    re-check of the few candidates it leaves (see ``_exact_two_nearest``): the matches and
+    distances of the float64 brute force, ties included, at about the cost of one
+    ``cv2.BFMatcher.knnMatch``. ``"gram"`` is the same search (the name of the former
+    matrix-product method, which the association and ground-servo helpers ask for). Or an OpenCV
+    norm (``cv2.NORM_L2``, ``cv2.NORM_HAMMING``...): OpenCV's brute force on the arrays as given
+    (float32 or uint8), the numbers and tie order of ``cv2.BFMatcher.knnMatch``.
 
     Returns :class:`Matches` sorted by idx1 (int64), with the distance of each match (float64).
     Empty sets give no matches, whatever their shapes. Swapping d1 and d2 with ``mutual=True``
-    (and ``ratio_both`` or no ratio) swaps the pairs, up to ties.
+    (and ``ratio_both`` or no ratio) swaps the pairs, up to ties. Non-finite descriptors are a
+    ValueError.
 
     Example::
 
@@ -262,29 +435,31 @@ def match_descriptors(
         return Matches(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     need_cols = mutual or (ratio is not None and ratio_both)
     if isinstance(metric, str):
-        D = descriptor_distances(d1, d2, metric)
-        rows = np.arange(D.shape[0])
-        j = np.argmin(D, axis=1)
-        best = D[rows, j]
-        second = np.partition(D, 1, axis=1)[:, 1] if D.shape[1] > 1 else np.full(D.shape[0], np.inf)
-        if need_cols:
-            i_back = np.argmin(D, axis=0)
-            second_col = np.partition(D, 1, axis=0)[1, :] if D.shape[0] > 1 else np.full(D.shape[1], np.inf)
+        if metric not in ("exact", "gram"):
+            raise ValueError(f"method must be 'exact' or 'gram', got {metric!r}")
+        a, b = np.asarray(d1), np.asarray(d2)
+        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+            raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
+        j, best, keep = _exact_matches(a, b, mutual, ratio, ratio_floor, ratio_both)
+        keep &= best <= max_distance
+        rows = np.arange(len(a))
+        return Matches(rows[keep], j[keep].astype(np.int64), best[keep])
     else:
         a, b = np.asarray(d1), np.asarray(d2)
         if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or a.dtype != b.dtype:
             raise ValueError(f"descriptors must be (m, D) of one dtype, got {a.shape} {a.dtype} and {b.shape} {b.dtype}")
-        j, best, second = _two_nearest(a, b, int(metric))
+        j, best, second = _opencv_two_nearest(a, b, int(metric))
         rows = np.arange(len(a))
         if need_cols:
-            i_back, _, second_col = _two_nearest(b, a, int(metric))
+            back, _, second_back = _opencv_two_nearest(b, a, int(metric))
+            i_back, second_col = back[j], second_back[j]
     keep = best <= max_distance
     if mutual:
-        keep &= i_back[j] == rows
+        keep &= i_back == rows
     if ratio is not None:
-        for sec in (second, second_col[j]) if ratio_both else (second,):
+        for sec in (second, second_col) if ratio_both else (second,):
             keep &= best < ratio * (np.maximum(sec, ratio_floor) if ratio_floor > 0 else sec)
-    return Matches(rows[keep].astype(np.int64), j[keep].astype(np.int64), best[keep].astype(np.float64))
+    return Matches(rows[keep], j[keep].astype(np.int64), best[keep])
 
 
 def match_features(f1: Features, f2: Features, strategy: str = "crosscheck", ratio: float = 0.8) -> Matches:

@@ -1,4 +1,5 @@
-"""Fundamental matrix: own normalised 8-point, robust OpenCV estimation, epipoles.
+"""Fundamental matrix: own normalised 8-point, robust estimation (OpenCV's USAC, seeded from a
+numpy Generator), epipoles.
 
 Source: 000_591438af36df7527.txt, slide "FM: Fundamental Matriz": x'^T F x = 0, the row
 (x'x, x'y, x', y'x, y'y, y', x, y, 1) . f = 0 per match, f = smallest right singular vector of A
@@ -19,6 +20,7 @@ from .camera_geometry import check_points, hartley_normalization, null_vector, s
 __all__ = [
     "fundamental_from_pose",
     "eight_point",
+    "usac_params",
     "estimate_fundamental_robust",
     "epipoles",
     "epipolar_residuals",
@@ -75,6 +77,27 @@ def eight_point(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     return F / np.linalg.norm(F)
 
 
+def usac_params(method: str, threshold: float, confidence: float, max_iters: int,
+                rng: np.random.Generator | None) -> cv2.UsacParams:
+    """OpenCV's USAC settings for ``method`` ("ransac": uniform samples, inlier count, least
+    squares on the consensus set; "magsac": MAGSAC++ score, sigma-consensus local optimisation and
+    polishing; "lmeds": least median of squares), single-threaded, drawing its samples from a
+    generator seeded by one number drawn from ``rng`` (None: a fixed seed, 0). No global state:
+    OpenCV's own RNG (cv2.setRNGSeed, cv2.theRNG) is neither read nor changed."""
+    score = {"ransac": cv2.SCORE_METHOD_RANSAC, "magsac": cv2.SCORE_METHOD_MAGSAC, "lmeds": cv2.SCORE_METHOD_LMEDS}
+    if method not in score:
+        raise ValueError(f"unknown method {method!r}; use one of {sorted(score)}")
+    p = cv2.UsacParams()
+    p.sampler = cv2.SAMPLING_UNIFORM
+    p.score = score[method]
+    p.loMethod = cv2.LOCAL_OPTIM_SIGMA if method == "magsac" else cv2.LOCAL_OPTIM_NULL
+    p.final_polisher = cv2.MAGSAC if method == "magsac" else cv2.LSQ_POLISHER
+    p.threshold, p.confidence, p.maxIterations = float(threshold), float(confidence), int(max_iters)
+    p.isParallel = False
+    p.randomGeneratorState = 0 if rng is None else int(rng.integers(0, 2**31))
+    return p
+
+
 def estimate_fundamental_robust(
     x1: np.ndarray,
     x2: np.ndarray,
@@ -82,24 +105,24 @@ def estimate_fundamental_robust(
     threshold: float = 1.0,
     confidence: float = 0.999,
     max_iters: int = 2000,
-    seed: int | None = 0,
+    rng: np.random.Generator | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Robust F through cv2.findFundamentalMat; method "ransac" (FM_RANSAC), "magsac"
-    (USAC_MAGSAC) or "lmeds". Returns (F unit norm, inlier mask (N,) bool).
+    """Robust F through OpenCV's USAC (cv2.findFundamentalMat with :func:`usac_params`: 7-point
+    samples, Sampson-error inliers below ``threshold`` pixels); method "ransac", "magsac" or
+    "lmeds". Returns (F unit norm, inlier mask (N,) bool).
 
-    ``seed`` seeds OpenCV's global RNG (FM_RANSAC draws from it) for reproducible results.
+    The samples are drawn from a generator seeded by one draw of ``rng`` (None: the same fixed
+    seed every call), so the result is a function of the inputs and ``rng``'s state; OpenCV's
+    global RNG is not touched. The hypotheses are generated and scored in OpenCV's C++ loop.
     Raises ValueError if fewer than 8 matches or OpenCV finds no model.
     """
     x1, x2 = _check_pair(x1, x2, 8)
-    flags = {"ransac": cv2.FM_RANSAC, "magsac": cv2.USAC_MAGSAC, "lmeds": cv2.FM_LMEDS}
-    if method not in flags:
-        raise ValueError(f"unknown method {method!r}; use one of {sorted(flags)}")
-    if seed is not None:
-        cv2.setRNGSeed(int(seed))
-    F, mask = cv2.findFundamentalMat(
-        x1.astype(np.float64), x2.astype(np.float64), flags[method], threshold, confidence, max_iters
-    )
-    if F is None or F.shape != (3, 3):
+    params = usac_params(method, threshold, confidence, max_iters, rng)
+    try:
+        F, mask = cv2.findFundamentalMat(x1, x2, params)
+    except cv2.error as e:
+        raise ValueError(f"no fundamental matrix found ({str(e).strip().splitlines()[-1]})") from None
+    if F is None or F.shape != (3, 3) or mask is None:
         raise ValueError("no fundamental matrix found (degenerate or too few inliers)")
     return F / np.linalg.norm(F), mask.ravel().astype(bool)
 

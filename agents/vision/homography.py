@@ -110,19 +110,30 @@ def homography_dlt(x1: np.ndarray, x2: np.ndarray, form: str = "svd") -> np.ndar
 
 
 def estimate_homography_robust(
-    x1: np.ndarray, x2: np.ndarray, method: str = "ransac", threshold: float = 3.0, seed: int | None = 0
+    x1: np.ndarray, x2: np.ndarray, method: str = "ransac", threshold: float = 3.0,
+    rng: np.random.Generator | None = None, confidence: float = 0.995, max_iters: int = 2000,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Robust H via cv2.findHomography (RANSAC, USAC_MAGSAC or LMEDS); returns (H, inliers)."""
+    """Robust H (x2 ~ H x1) through OpenCV's USAC (cv2.findHomography with
+    :func:`agents.vision.fundamental.usac_params`: 4-point samples, reprojection-error inliers
+    below ``threshold`` pixels); method "ransac", "magsac" or "lmeds". Returns (H with
+    H[2, 2] = 1, inlier mask (N,) bool).
+
+    The samples are drawn from a generator seeded by one draw of ``rng`` (None: the same fixed
+    seed every call); OpenCV's global RNG is not touched. ValueError for fewer than 4 matches,
+    collinear points, or no model."""
+    from .fundamental import usac_params
+
     x1 = check_points("x1", x1, 2, 4)
     x2 = check_points("x2", x2, 2, 4)
-    flags = {"ransac": cv2.RANSAC, "magsac": cv2.USAC_MAGSAC, "lmeds": cv2.LMEDS}
-    if method not in flags:
-        raise ValueError(f"unknown method {method!r}; use one of {sorted(flags)}")
+    if x1.shape != x2.shape:
+        raise ValueError(f"x1 and x2 must have the same shape, got {x1.shape} and {x2.shape}")
+    params = usac_params(method, threshold, confidence, max_iters, rng)
     _check_not_collinear("x1", x1)
-    if seed is not None:
-        cv2.setRNGSeed(int(seed))
-    H, mask = cv2.findHomography(x1, x2, flags[method], threshold)
-    if H is None:
+    try:
+        H, mask = cv2.findHomography(x1, x2, params)
+    except cv2.error as e:
+        raise ValueError(f"no homography found ({str(e).strip().splitlines()[-1]})") from None
+    if H is None or mask is None or abs(H[2, 2]) < 1e-300:
         raise ValueError("no homography found (degenerate or too few inliers)")
     return H / H[2, 2], mask.ravel().astype(bool)
 

@@ -1,4 +1,6 @@
-"""Two-view models of cameras in planar motion (ground robots), with a seeded RANSAC.
+"""Two-view models of cameras in planar motion (ground robots), with a seeded RANSAC vectorised
+over hypotheses (``ransac``: minimal samples drawn, fitted in closed form and scored in batches;
+the randomness is the ``rng`` passed in).
 
 Source: 000_591438af36df7527.txt, slides "Nonholonomic Epipolar Visual Servoing - FM based" and
 "Nonholonomic Homography based": cameras at one height, rotating about their vertical axis.
@@ -26,46 +28,72 @@ from typing import Callable
 
 import numpy as np
 
-from .fundamental import sampson_distance
 
 __all__ = [
+    "draw_samples",
     "ransac",
     "fit_planar_fundamental",
+    "fit_planar_fundamental_many",
+    "planar_sampson_many",
     "refine_planar_fundamental",
     "planar_fundamental",
     "planar_epipoles",
     "fit_planar_homography",
+    "fit_planar_homography_many",
     "transfer_error",
+    "transfer_error_many",
     "planar_homography",
 ]
 
 
-def ransac(fit: Callable[[np.ndarray, np.ndarray], np.ndarray],
-           err: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+def draw_samples(rng: np.random.Generator, n: int, k: int, count: int) -> np.ndarray:
+    """``count`` uniform samples of ``k`` distinct indices out of ``n``, (count, k), sorted per
+    row, drawn in one batch: the t-th index uniform over the n - t unused ones (shifted past the
+    indices already drawn, in increasing order)."""
+    S = np.empty((count, 0), np.int64)
+    for t in range(k):  # k is the model's minimal sample size (3): a loop over columns
+        r = rng.integers(0, n - t, count)
+        for c in range(t):
+            r += r >= S[:, c]
+        S = np.sort(np.column_stack([S, r]), axis=1)
+    return S
+
+
+def ransac(fit_many: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+           err_many: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+           fit: Callable[[np.ndarray, np.ndarray], np.ndarray],
            x1: np.ndarray, x2: np.ndarray, n_min: int, threshold: float, rng: np.random.Generator,
-           iters: int = 200) -> tuple[np.ndarray, np.ndarray]:
-    """Seeded RANSAC: the model with most inliers (error < threshold), refitted on them."""
+           iters: int = 200, chunk: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded RANSAC, vectorised over hypotheses: ``iters`` minimal samples drawn at once
+    (:func:`draw_samples`), fitted in batches by ``fit_many`` ((H, n_min, 2) samples -> (H, 3, 3)
+    models, (H,) valid) and scored by ``err_many`` (models, x1, x2 -> (H, N) errors); the first
+    model with most inliers (error < threshold) is refitted on them by ``fit``. Batches of
+    ``chunk`` stop early once a model takes every match, which gives the same model as scoring
+    all. Fewer than n_min inliers: every match is used."""
     n = len(x1)
     if n < n_min:
         raise ValueError(f"need at least {n_min} matches, got {n}")
     best = np.ones(n, bool)
     if n > n_min:
+        S = draw_samples(rng, n, n_min, iters)
         best_count = -1
-        for _ in range(iters):
-            idx = rng.choice(n, n_min, replace=False)
-            try:
-                M = fit(x1[idx], x2[idx])
-            except (ValueError, np.linalg.LinAlgError):
-                continue
-            inl = err(M, x1, x2) < threshold
-            c = int(inl.sum())
-            if c > best_count:
-                best, best_count = inl, c
-                if c == n:
-                    break
+        for s in range(0, iters, chunk):
+            idx = S[s : s + chunk]
+            M, ok = fit_many(x1[idx], x2[idx])
+            inl = err_many(M, x1, x2) < threshold
+            counts = np.where(ok, inl.sum(axis=1), -1)
+            h = int(np.argmax(counts))
+            if counts[h] > best_count:
+                best, best_count = inl[h], int(counts[h])
+            if best_count == n:
+                break
         if best.sum() < n_min:
             best = np.ones(n, bool)
     return fit(x1[best], x2[best]), best
+
+
+def _scale(*xs: np.ndarray) -> float:
+    return max(np.abs(np.concatenate(xs)).max(), 1.0)
 
 
 def fit_planar_fundamental(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
@@ -83,6 +111,35 @@ def fit_planar_fundamental(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     Ti = np.diag([1.0 / s, 1.0 / s, 1.0])
     F = Ti @ Fn @ Ti
     return F / np.linalg.norm(F)
+
+
+def fit_planar_fundamental_many(x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Planar-motion F (H, 3, 3) through 3-point samples x1, x2 (H, 3, 2), centred pixels, and
+    a validity mask (H,): the exact null vector of each 3 x 4 system of ``fit_planar_fundamental``
+    (the generalised cross product of its rows, on unit rows), invalid when the rows are
+    (nearly) dependent."""
+    s = _scale(x1.reshape(-1, 2), x2.reshape(-1, 2))
+    a1, a2 = x1 / s, x2 / s
+    A = np.stack([a2[..., 0] * a1[..., 1], a2[..., 1] * a1[..., 0], a2[..., 1], a1[..., 1]], axis=-1)  # (H, 3, 4)
+    A = A / np.maximum(np.linalg.norm(A, axis=-1, keepdims=True), 1e-300)
+    cols = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]
+    f = np.stack([(-1) ** c * np.linalg.det(A[:, :, cols[c]]) for c in range(4)], axis=-1)  # (H, 4)
+    norm = np.linalg.norm(f, axis=-1)
+    ok = norm > 1e-10
+    f = f / np.where(ok, norm, 1.0)[:, None]
+    F = np.zeros((len(f), 3, 3))
+    F[:, 0, 1], F[:, 1, 0], F[:, 1, 2], F[:, 2, 1] = f[:, 0] / s**2, f[:, 1] / s**2, f[:, 2] / s, f[:, 3] / s
+    return F / np.linalg.norm(F, axis=(1, 2), keepdims=True).clip(1e-300), ok
+
+
+def planar_sampson_many(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Sampson distances (H, N) of matches x1, x2 (N, 2) to planar-motion F (H, 3, 3) (only
+    f12, f21, f23, f32 non-zero): the ``sampson_distance`` of each model."""
+    f12, f21, f23, f32 = (F[:, r, c][:, None] for r, c in ((0, 1), (1, 0), (1, 2), (2, 1)))
+    u1, v1, u2, v2 = x1[:, 0], x1[:, 1], x2[:, 0], x2[:, 1]
+    num = f12 * (u2 * v1) + f21 * (v2 * u1) + f23 * v2 + f32 * v1
+    den = (f12 * v1) ** 2 + (f21 * u1 + f23) ** 2 + (f21 * v2) ** 2 + (f12 * u2 + f32) ** 2
+    return np.abs(num) / np.sqrt(np.maximum(den, 1e-300))
 
 
 def refine_planar_fundamental(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
@@ -134,7 +191,7 @@ def planar_fundamental(x1: np.ndarray, x2: np.ndarray, rng: np.random.Generator,
     samples, the linear fit on the inliers, then (``refine``) the Sampson-distance refit on them
     (``refine_planar_fundamental``)."""
     x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
-    F, inl = ransac(fit_planar_fundamental, sampson_distance, x1, x2, 3, threshold, rng)
+    F, inl = ransac(fit_planar_fundamental_many, planar_sampson_many, fit_planar_fundamental, x1, x2, 3, threshold, rng)
     if refine:
         F = refine_planar_fundamental(F, x1[inl], x2[inl])
     return F, inl
@@ -169,6 +226,34 @@ def fit_planar_homography(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     return S @ Hn @ np.linalg.inv(S)
 
 
+def fit_planar_homography_many(x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Planar-motion H (H, 3, 3) (h22 = 1) through 3-point samples x1, x2 (H, 3, 2), centred
+    pixels: the exact solution of each 6 x 6 system of ``fit_planar_homography``, and a validity
+    mask (H,) (invalid: singular system)."""
+    s = _scale(x1.reshape(-1, 2), x2.reshape(-1, 2))
+    u1, v1, u2, v2 = x1[..., 0] / s, x1[..., 1] / s, x2[..., 0] / s, x2[..., 1] / s
+    z, o = np.zeros_like(u1), np.ones_like(u1)
+    A = np.concatenate([np.stack([u1, v1, o, -u2 * u1, -u2 * v1, -u2], -1),
+                        np.stack([z, z, z, v2 * u1, v2 * v1, v2], -1)], axis=1)  # (H, 6, 6)
+    b = np.concatenate([z, v1], axis=1)
+    det = np.abs(np.linalg.det(A))
+    ok = det > 1e-12 * np.prod(np.linalg.norm(A, axis=-1), axis=-1)
+    A[~ok] = np.eye(6)
+    h = np.linalg.solve(A, b[..., None])[..., 0]
+    H = np.zeros((len(h), 3, 3))
+    H[:, 0, 0], H[:, 0, 1], H[:, 0, 2] = h[:, 0], h[:, 1], h[:, 2] * s
+    H[:, 1, 1] = 1.0
+    H[:, 2, 0], H[:, 2, 1], H[:, 2, 2] = h[:, 3] / s, h[:, 4] / s, h[:, 5]
+    return H, ok & np.all(np.isfinite(h), axis=1)
+
+
+def transfer_error_many(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """|x2 - H x1| in pixels (H, N) for models H (H, 3, 3): the ``transfer_error`` of each."""
+    h = np.einsum("hij,nj->hni", H[:, :, :2], x1) + H[:, None, :, 2]
+    w = np.where(np.abs(h[..., 2]) < 1e-12, 1e-12, h[..., 2])
+    return np.hypot(h[..., 0] / w - x2[:, 0], h[..., 1] / w - x2[:, 1])
+
+
 def transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """|x2 - H x1| in pixels per match."""
     h = np.column_stack([x1, np.ones(len(x1))]) @ H.T
@@ -179,4 +264,5 @@ def transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
 def planar_homography(x1: np.ndarray, x2: np.ndarray, rng: np.random.Generator,
                       threshold: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
     """Robust planar-motion H (x2 ~ H x1, h22 = 1) from centred-pixel matches: (H, inliers)."""
-    return ransac(fit_planar_homography, transfer_error, np.asarray(x1, float), np.asarray(x2, float), 3, threshold, rng)
+    return ransac(fit_planar_homography_many, transfer_error_many, fit_planar_homography, np.asarray(x1, float),
+                  np.asarray(x2, float), 3, threshold, rng)
