@@ -54,10 +54,10 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.multi.epipole_geometry import assumed_intrinsics, mutual_nearest, relative_heading, slides_to_framework_rate
+from agents.multi.epipole_geometry import assumed_intrinsics, relative_headings, slides_to_framework_rate
 from agents.observations import CameraReading, Observation
-from agents.vision.features import Features, detect_and_describe, match_features
-from agents.vision.fundamental import eight_point, estimate_fundamental_robust, sampson_distance
+from agents.vision.features import Features, detect_and_describe, match_descriptors_many, match_features
+from agents.vision.fundamental import eight_point_many, estimate_fundamental_robust, sampson_distance_many, segments
 from comms.messages import Message
 
 
@@ -122,77 +122,117 @@ class EpipoleConsensus(Behaviour):
         f = detect_and_describe(cam.image, p.detector, p.max_features)
         return f.points, f.descriptors
 
-    def _match(self, own: tuple[np.ndarray, np.ndarray], nbr: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Mutual nearest neighbours by descriptor (symmetric in the two robots): exact L2 (k-d
-        tree) for float descriptors (landmarks, SIFT; landmark matches farther than
-        ``landmark_desc_distance`` are dropped), OpenCV's cross-checked Hamming matcher for ORB."""
+    def _matches(self, own: tuple[np.ndarray, np.ndarray], nbrs: list[EpipoleConsensusFeatures]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Pixel matches (x1, x2) with each neighbour, in the pair's canonical order (x1 in the
+        image of the robot with the lower index, sorted by its feature index): mutual nearest
+        neighbours by descriptor, symmetric in the two robots. Exact L2 for float descriptors
+        (landmarks, SIFT; landmark matches farther than ``landmark_desc_distance`` are dropped),
+        against every neighbour in one batch (agents.vision.features.match_descriptors_many);
+        OpenCV's cross-checked Hamming matcher for ORB, pair by pair."""
+        i = self.spec.index
+        out = []
         if self.norm == cv2.NORM_HAMMING:
             def feats(uv, desc):
                 n = len(uv)
                 return Features(uv, desc, self.norm, np.zeros(n), np.zeros(n), self.params.detector)
 
-            m = match_features(feats(*own), feats(*nbr), "crosscheck")
-            return own[0][m.idx1], nbr[0][m.idx2]
+            for m in nbrs:
+                nbr = (np.asarray(m.uv, float), np.asarray(m.desc))
+                first, second = (own, nbr) if i < m.index else (nbr, own)
+                mm = match_features(feats(*first), feats(*second), "crosscheck")
+                out.append((first[0][mm.idx1], second[0][mm.idx2]))
+            return out
         limit = self.params.landmark_desc_distance if self.params.features == "landmarks" else np.inf
-        i1, i2 = mutual_nearest(own[1], nbr[1], limit)
-        return own[0][i1], nbr[0][i2]
+        found = match_descriptors_many(own[1], [np.asarray(m.desc) for m in nbrs], mutual=True, max_distance=limit)
+        for m, mm in zip(nbrs, found):
+            x_own, x_nbr = own[0][mm.idx1], np.asarray(m.uv, float)[mm.idx2]
+            if i < m.index:
+                out.append((x_own, x_nbr))
+            else:  # mutual nearest neighbours are the same pairs either way; order them by the neighbour's index
+                order = np.argsort(mm.idx2, kind="stable")
+                out.append((x_nbr[order], x_own[order]))
+        return out
 
     # -- the law --------------------------------------------------------------------------
-    def _fundamental(self, x1: np.ndarray, x2: np.ndarray, seed: int) -> tuple[np.ndarray | None, np.ndarray]:
-        """(F with x2^T F x1 = 0, or None, inlier mask): the normalised 8-point on the inliers of
-        a robust fit. When the 8-point on every match already leaves each within
-        ``ransac_threshold`` (Sampson distance), every match is an inlier and that is the fit
-        (RANSAC would find the same consensus set and the same refit); otherwise USAC RANSAC
-        (agents.vision.fundamental, seeded by ``seed``) and the 8-point on its inliers, in
-        float64 (OpenCV's RANSAC works in float32)."""
+    def _fundamentals(self, pairs: list[tuple[np.ndarray, np.ndarray]], seeds: list[int]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """F (B, 3, 3) with x2^T F x1 = 0 (zero where none) and the inlier mask of each pair: the
+        normalised 8-point on the inliers of a robust fit, for every pair in one batch
+        (agents.vision.fundamental.eight_point_many). When the 8-point on every match already
+        leaves each within ``ransac_threshold`` (Sampson distance), every match is an inlier and
+        that is the fit (RANSAC would find the same consensus set and the same refit); otherwise
+        USAC RANSAC (agents.vision.fundamental, seeded by the pair's ``seed``) and the 8-point on
+        its inliers."""
         p = self.params
-        none = np.zeros(len(x1), bool)
-        try:
-            F = eight_point(x1, x2)
-        except ValueError:
-            return None, none  # degenerate matches: so is any subset of them
-        inl = sampson_distance(F, x1, x2) < p.ransac_threshold
-        if inl.all():
-            return F, inl
-        try:
-            _, inl = estimate_fundamental_robust(x1, x2, "ransac", p.ransac_threshold, 0.999, p.ransac_iters,
-                                                 np.random.default_rng(seed))
-        except ValueError:
-            return None, none
-        if inl.sum() < max(p.min_inliers, 8):
-            return None, inl
-        try:
-            return eight_point(x1[inl], x2[inl]), inl
-        except ValueError:
-            return None, inl
+        F, ok = eight_point_many([a for a, _ in pairs], [b for _, b in pairs])
+        X1, starts, seg = segments([a for a, _ in pairs])
+        X2, _, _ = segments([b for _, b in pairs])
+        inside = np.split(sampson_distance_many(F, X1, X2, seg) < p.ransac_threshold, starts[1:])
+        inl = [inside[b] if ok[b] else np.zeros(len(pairs[b][0]), bool) for b in range(len(pairs))]
+        redo = [b for b in range(len(pairs)) if ok[b] and not inl[b].all()]
+        for b in redo:
+            x1, x2 = pairs[b]
+            try:
+                _, inl[b] = estimate_fundamental_robust(x1, x2, "ransac", p.ransac_threshold, 0.999, p.ransac_iters,
+                                                        np.random.default_rng(seeds[b]))
+            except ValueError:
+                inl[b] = np.zeros(len(x1), bool)
+        if redo:
+            F2, ok2 = eight_point_many([pairs[b][0][inl[b]] for b in redo], [pairs[b][1][inl[b]] for b in redo])
+            F[redo] = np.where(ok2[:, None, None], F2, 0.0)
+        return F, inl
 
-    def _pair(self, cam: CameraReading, own: tuple[np.ndarray, np.ndarray], msg: EpipoleConsensusFeatures):
-        """The pair estimate (or None when the views do not share enough) and the inlier count.
+    def _estimates(self, cam: CameraReading, msgs: list[tuple[EpipoleConsensusFeatures, tuple[np.ndarray, np.ndarray]]]):
+        """Per (message, own features) pair: the pair's estimate (a dict of PairEstimate fields) or
+        None when the views do not share enough, and the inlier count.
 
         Both robots of a pair solve the *same* problem: the robot with the lower index is image 1
         for the matching, the fit (RANSAC seeded by the pair and the step) and the 8-point refit;
         the other robot transposes F. So without noise the two get the same F and the same inliers.
         """
         p = self.params
-        nbr = (np.asarray(msg.uv, float), np.asarray(msg.desc))
-        i, j = self.spec.index, msg.index
-        first, second = (own, nbr) if i < j else (nbr, own)
-        x1, x2 = self._match(first, second)
-        if len(x1) < p.min_inliers:
-            return None, len(x1)
-        F, inl = self._fundamental(x1, x2, (msg.k * 1_000_003 + min(i, j) * 1009 + max(i, j)) % (2**31))
-        n_in = int(inl.sum())
-        if F is None or n_in < p.min_inliers or n_in < p.min_inlier_ratio * len(x1):
-            return None, n_in
-        x_own, x_nbr = (x1[inl], x2[inl]) if i < j else (x2[inl], x1[inl])
-        F_own = F if i < j else F.T                     # x_nbr^T F_own x_own = 0
-        if p.beta is None:
-            if msg.K is None:
-                raise ValueError(f"{self.spec.id}: calibrated (beta: null) but robot {msg.sender} sent no K")
-            K_own, K_nbr = np.asarray(cam.K, float), np.asarray(msg.K, float)
-        else:
-            K_own, K_nbr = assumed_intrinsics(p.beta, tuple(cam.size)), assumed_intrinsics(p.beta, tuple(msg.size))
-        return relative_heading(F_own, x_own, x_nbr, K_own, K_nbr), n_in
+        i = self.spec.index
+        pairs: list[tuple[np.ndarray, np.ndarray]] = [None] * len(msgs)  # type: ignore[list-item]
+        by_own: dict[int, list[int]] = {}
+        for c, (_, own) in enumerate(msgs):
+            by_own.setdefault(id(own), []).append(c)
+        for idx in by_own.values():
+            own = msgs[idx[0]][1]
+            for c, pr in zip(idx, self._matches(own, [msgs[c][0] for c in idx])):
+                pairs[c] = pr
+        out: list[tuple[dict | None, int]] = [(None, len(pr[0])) for pr in pairs]
+        use = [c for c, pr in enumerate(pairs) if len(pr[0]) >= p.min_inliers]
+        if not use:
+            return out
+        seeds = [(msgs[c][0].k * 1_000_003 + min(i, msgs[c][0].index) * 1009 + max(i, msgs[c][0].index)) % (2**31) for c in use]
+        F, inl = self._fundamentals([pairs[c] for c in use], seeds)
+        keep = []
+        for b, c in enumerate(use):
+            n_in = int(inl[b].sum())
+            out[c] = (None, n_in)
+            if F[b].any() and n_in >= p.min_inliers and n_in >= p.min_inlier_ratio * len(pairs[c][0]):
+                keep.append(b)
+        if not keep:
+            return out
+        x_own, x_nbr, F_own, K_own, K_nbr = [], [], [], [], []
+        for b in keep:
+            m = msgs[use[b]][0]
+            x1, x2 = pairs[use[b]][0][inl[b]], pairs[use[b]][1][inl[b]]
+            first = i < m.index
+            x_own.append(x1 if first else x2)
+            x_nbr.append(x2 if first else x1)
+            F_own.append(F[b] if first else F[b].T)      # x_nbr^T F_own x_own = 0
+            if p.beta is None:
+                if m.K is None:
+                    raise ValueError(f"{self.spec.id}: calibrated (beta: null) but robot {m.sender} sent no K")
+                K_own.append(np.asarray(cam.K, float))
+                K_nbr.append(np.asarray(m.K, float))
+            else:
+                K_own.append(assumed_intrinsics(p.beta, tuple(cam.size)))
+                K_nbr.append(assumed_intrinsics(p.beta, tuple(m.size)))
+        est = relative_headings(np.stack(F_own), x_own, x_nbr, np.stack(K_own), np.stack(K_nbr))
+        for r, b in enumerate(keep):
+            out[use[b]] = ({k: float(v[r]) for k, v in est.items()}, out[use[b]][1])
+        return out
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
@@ -206,17 +246,18 @@ class EpipoleConsensus(Behaviour):
         for m in inbox:
             if isinstance(m, EpipoleConsensusFeatures) and (m.sender not in latest or m.k >= latest[m.sender].k):
                 latest[m.sender] = m
-        rows = []
+        msgs = []
         for m in sorted(latest.values(), key=lambda m: m.index):
             own = self.history.get(m.k) if p.pairing == "synchronous" else feats
-            if own is None:
-                continue
-            est, n_in = self._pair(cam, own, m)
+            if own is not None:
+                msgs.append((m, own))
+        rows = []
+        for (m, _), (est, n_in) in zip(msgs, self._estimates(cam, msgs)):
             if est is None:
                 continue
-            w_ij = est.w_oriented if p.ambiguity == "oriented" else est.w_slides
+            w_ij = est["w_oriented"] if p.ambiguity == "oriented" else est["w_slides"]
             k_own = m.k if p.pairing == "synchronous" else obs.k
-            rows.append((m.index, est.d, w_ij, est.e_ij, est.e_ji, est.s, n_in, m.k, k_own))
+            rows.append((m.index, est["d"], w_ij, est["e_ij"], est["e_ji"], est["s"], n_in, m.k, k_own))
         w_i = p.K * sum(r[2] for r in rows)
         turn = float(np.clip(slides_to_framework_rate(w_i), -p.w_max, p.w_max))
 

@@ -63,9 +63,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.vision.camera_geometry import skew, to_homogeneous
 from agents.vision.features import match_descriptors
-from agents.vision.fundamental import epipoles
+from agents.vision.fundamental import segments
 
 __all__ = [
     "PairEstimate",
@@ -78,8 +77,10 @@ __all__ = [
     "wrap",
     "fold_half_pi",
     "oriented_epipoles",
+    "oriented_epipoles_many",
     "epipole_coordinates",
     "relative_heading",
+    "relative_headings",
     "assumed_intrinsics",
     "mutual_nearest",
 ]
@@ -156,30 +157,51 @@ def assumed_intrinsics(beta: float, size: tuple[int, int]) -> np.ndarray:
     return np.array([[beta, 0.0, w / 2.0], [0.0, beta, h / 2.0], [0.0, 0.0, 1.0]])
 
 
+def _null_vectors(F: np.ndarray) -> np.ndarray:
+    """Unit right null vectors of rank-2 matrices F (B, 3, 3): the largest of the cross products
+    of two rows (all three, for each F)."""
+    a, b = F[:, [0, 0, 1]], F[:, [1, 2, 2]]                              # (B, 3 pairs, 3)
+    c = np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                  a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    n = (c * c).sum(axis=2)
+    e = c[np.arange(len(F)), n.argmax(axis=1)]
+    return e / np.sqrt((e * e).sum(axis=1, keepdims=True)).clip(1e-300)
+
+
+def oriented_epipoles_many(F: np.ndarray, x1s: list[np.ndarray], x2s: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`oriented_epipoles` of B rank-2 fundamental matrices F (B, 3, 3) with their matches
+    x1s, x2s (lists of (N_b, 2) pixels): (e1 (B, 3), e2 (B, 3)) unit null vectors (F e1 = 0 and
+    F^T e2 = 0, as cross products of two rows of F or F^T), each signed by the majority vote of
+    its own matches."""
+    B = len(F)
+    e1, e2 = _null_vectors(F), _null_vectors(np.transpose(F, (0, 2, 1)))
+    X1, starts, seg = segments(x1s)
+    X2, _, _ = segments(x2s)
+    Fs = F[seg]
+    # both images at once, rows (x2 | x1): the epipolar lines F x1 (image 2) and F^T x2 (image 1),
+    # and [e2]_x x2, [e1]_x x1 (x = (u, v, 1)); vote: sum over a pair's matches of their cosine
+    X = np.concatenate([X2, X1])
+    line = np.concatenate([Fs[:, :, 0] * X1[:, :1] + Fs[:, :, 1] * X1[:, 1:] + Fs[:, :, 2],
+                           Fs[:, 0, :] * X2[:, :1] + Fs[:, 1, :] * X2[:, 1:] + Fs[:, 2, :]])
+    e = np.concatenate([e2[seg], e1[seg]])
+    c = np.column_stack([e[:, 1] - e[:, 2] * X[:, 1], e[:, 2] * X[:, 0] - e[:, 0], e[:, 0] * X[:, 1] - e[:, 1] * X[:, 0]])
+    den = np.sqrt((c * c).sum(axis=1) * (line * line).sum(axis=1))
+    cos = (c * line).sum(axis=1) / np.where(den > 1e-300, den, np.inf)
+    vote = np.add.reduceat(cos, np.concatenate([starts, starts + len(X1)]))
+    flip = np.where(vote < 0, -1.0, 1.0)[:, None]
+    return e1 * flip[B:], e2 * flip[:B]
+
+
 def oriented_epipoles(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Null vectors e1 (F e1 = 0) and e2 (F^T e2 = 0) signed so that [e2]_x x2 ~ +F x1 and
     [e1]_x x1 ~ +F^T x2 for the majority of the matches (x2^T F x1 = 0, pixels (N, 2)).
 
     With these signs sign(e1_z * e2_z) is the product of the depth signs of each camera centre in
-    the other camera (module docstring), whatever the sign of F.
+    the other camera (module docstring), whatever the sign of F. (:func:`oriented_epipoles_many`
+    with one pair.)
     """
-    e1, e2 = epipoles(F)
-    h1, h2 = to_homogeneous(np.asarray(x1, float)), to_homogeneous(np.asarray(x2, float))
-    l2 = h1 @ F.T                       # F x1: epipolar lines in image 2
-    l1 = h2 @ F                         # F^T x2: epipolar lines in image 1
-    c2 = np.cross(e2, h2)               # [e2]_x x2
-    c1 = np.cross(e1, h1)               # [e1]_x x1
-
-    def vote(a: np.ndarray, b: np.ndarray) -> float:
-        den = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-        ok = den > 1e-300
-        return float(np.sum(np.einsum("ij,ij->i", a[ok], b[ok]) / den[ok]))
-
-    if vote(c2, l2) < 0:
-        e2 = -e2
-    if vote(c1, l1) < 0:
-        e1 = -e1
-    return e1, e2
+    e1, e2 = oriented_epipoles_many(np.asarray(F, float)[None], [x1], [x2])
+    return e1[0], e2[0]
 
 
 def epipole_coordinates(e: np.ndarray, K: np.ndarray) -> tuple[float, float]:
@@ -206,25 +228,35 @@ class PairEstimate:
     s: float
 
 
+def relative_headings(F: np.ndarray, x_own: list[np.ndarray], x_nbr: list[np.ndarray], K_own: np.ndarray,
+                      K_nbr: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`relative_heading` of B pairs at once: F (B, 3, 3) with x_nbr^T F x_own = 0, the
+    matches (lists of (N_b, 2) pixels), K_own and K_nbr (B, 3, 3). Returns the fields of
+    :class:`PairEstimate` as (B,) arrays."""
+    e1, e2 = oriented_epipoles_many(F, x_own, x_nbr)
+    m = np.linalg.solve(np.concatenate([K_own, K_nbr]), np.concatenate([e1, e2])[:, :, None])[:, :, 0]
+    B = len(F)
+    xa, za, xb, zb = m[:B, 0], m[:B, 2], m[B:, 0], m[B:, 2]
+    psibar_i, psibar_j = np.arctan2(xa, za), np.arctan2(xb, zb)
+    d = fold_half_pi(psibar_i) - fold_half_pi(psibar_j)          # = d_ij of the slides
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e_ij = np.where(za != 0, K_own[:, 0, 0] * xa / za, np.inf)
+        e_ji = np.where(zb != 0, K_nbr[:, 0, 0] * xb / zb, np.inf)
+    return {"e_ij": e_ij, "e_ji": e_ji, "d": np.asarray(d, float), "w_slides": np.asarray(geodesic(d), float),
+            "w_oriented": np.asarray(wrap(psibar_i - psibar_j + np.pi), float), "s": np.sign(za * zb)}   # (A) = (B)
+
+
 def relative_heading(F: np.ndarray, x_own: np.ndarray, x_nbr: np.ndarray, K_own: np.ndarray,
                      K_nbr: np.ndarray) -> PairEstimate:
     """theta_ij (slides' sign) from F_ij with x_nbr^T F x_own = 0, own image i, neighbour's image j.
 
     ``K_own`` / ``K_nbr``: the true intrinsics (calibrated: beta = alpha, d_ij exact modulo pi) or
     :func:`assumed_intrinsics` (uncalibrated: beta != alpha). e_ij is the epipole in the own image
-    (the image of j's centre), e_ji in the neighbour's.
+    (the image of j's centre), e_ji in the neighbour's. (:func:`relative_headings` of one pair.)
     """
-    e1, e2 = oriented_epipoles(F, x_own, x_nbr)
-    xa, za = epipole_coordinates(e1, K_own)
-    xb, zb = epipole_coordinates(e2, K_nbr)
-    psibar_i, psibar_j = np.arctan2(xa, za), np.arctan2(xb, zb)
-    d = float(fold_half_pi(psibar_i) - fold_half_pi(psibar_j))      # = d_ij of the slides
-    s = float(np.sign(za * zb))
-    w_or = float(wrap(psibar_i - psibar_j + np.pi))                  # (A), equal to (B)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        e_ij = float(K_own[0, 0] * xa / za) if za != 0 else float("inf")
-        e_ji = float(K_nbr[0, 0] * xb / zb) if zb != 0 else float("inf")
-    return PairEstimate(e_ij=e_ij, e_ji=e_ji, d=d, w_slides=float(geodesic(d)), w_oriented=w_or, s=s)
+    est = relative_headings(np.asarray(F, float)[None], [x_own], [x_nbr], np.asarray(K_own, float)[None],
+                            np.asarray(K_nbr, float)[None])
+    return PairEstimate(**{k: float(v[0]) for k, v in est.items()})
 
 
 def mutual_nearest(desc1: np.ndarray, desc2: np.ndarray, max_distance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:

@@ -37,6 +37,7 @@ __all__ = [
     "detect_and_describe",
     "descriptor_distances",
     "match_descriptors",
+    "match_descriptors_many",
     "match_features",
     "matched_points",
 ]
@@ -220,10 +221,8 @@ def _scratch(slot: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
     return buf[:n].reshape(shape)
 
 
-def _product(A: np.ndarray, BT: np.ndarray) -> np.ndarray:
-    """A @ BT in float32 (into a scratch array), in row blocks of at most ``_BLOCK_MACS``
-    multiply-adds."""
-    out = _scratch("product", (A.shape[0], BT.shape[1]), np.float32)
+def _product(A: np.ndarray, BT: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """A @ BT in float32 into ``out``, in row blocks of at most ``_BLOCK_MACS`` multiply-adds."""
     per = max(1, _BLOCK_MACS // max(1, BT.shape[0] * BT.shape[1]))
     for s in range(0, A.shape[0], per):
         np.matmul(A[s : s + per], BT, out=out[s : s + per])
@@ -281,7 +280,8 @@ class _Nearest:
             amb = lo2 <= lo + 2 * eps
             if second and m > 2:
                 q[rows, j1] = np.inf
-                amb |= q[rows, q.argmin(1)] <= lo2 + 2 * eps
+                lo3 = q[rows, q.argmin(1)]
+                amb |= (lo3 <= lo2 + 2 * eps) & (lo3 < np.inf)  # (inf: padding, no third candidate)
                 q[rows, j1] = lo2
             q[rows, j0] = lo
         if sub is not None:
@@ -293,7 +293,8 @@ class _Nearest:
         k = np.flatnonzero(amb)
         if len(k):
             # every index that can be the nearest or the second nearest of those rows
-            rr, cc = np.nonzero(q[self.lines[k]] <= (lo2[k] + 2 * eps[k])[:, None])
+            window = q[self.lines[k]]
+            rr, cc = np.nonzero((window <= (lo2[k] + 2 * eps[k])[:, None]) & (window < np.inf))
             jj, bb, ss = _nearest(rr, cc, squared(self.lines[k][rr], cc))
             self.j[k] = jj
             if values:
@@ -320,26 +321,28 @@ def _ratio_pass(best: np.ndarray, side: _Nearest, ratio: float, floor: float) ->
     return ok
 
 
-def _exact_matches(d1: np.ndarray, d2: np.ndarray, mutual: bool, ratio: float | None, ratio_floor: float,
-                   ratio_both: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(j, best, keep): for every row of d1 its exact L2 nearest row j of d2, that distance
-    (float64, bit for bit the float64 brute force's: sqrt(sum (a - b)^2) summed in order, as
-    scipy's cdist), and whether the pair passes the mutual and ratio tests of
-    :func:`match_descriptors`.
+def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: float | None, ratio_floor: float,
+                   ratio_both: bool) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per descriptor set d2 of ``d2s``: (j, best, keep), for every row of d1 its exact L2
+    nearest row j of d2, that distance (float64, bit for bit the float64 brute force's:
+    sqrt(sum (a - b)^2) summed in order, as scipy's cdist), and whether the pair passes the
+    mutual and ratio tests of :func:`match_descriptors`.
 
-    Squared distances come from one float32 product, [a, |a|^2, 1] . [-2 b, 1, |b|^2] (on the
-    descriptors scaled by a power of two to |a|, |b| <= 1: exact), whose error is below
-    eps = (2 D + 16) u32 (|a| + max |b|)^2 (u32 the unit roundoff: the rounding of the inputs to
-    float32, the D + 2 term dot product and its sum; about twice the worst case). Indices within
-    2 eps of a row's float32 minimum are its candidates: for well separated descriptors the argmin
-    alone, which is then the exact nearest. The distances that decide something are computed
-    again in float64 (the nearest, ambiguous windows, a second distance whose bounds do not
-    settle a ratio test), so the result is that of the float64 brute force, ties included
-    (:class:`_Nearest`)."""
+    Squared distances come from one float32 product of d1 with every d2 at once,
+    [a, |a|^2, 1] . [-2 b, 1, |b|^2] (on the descriptors scaled by a power of two to |a|, |b|
+    <= 1: exact), whose error is below eps = (2 D + 16) u32 (|a| + max |b|)^2 (u32 the unit
+    roundoff: the rounding of the inputs to float32, the D + 2 term dot product and its sum;
+    about twice the worst case). Indices within 2 eps of a row's float32 minimum are its
+    candidates: for well separated descriptors the argmin alone, which is then the exact nearest.
+    The distances that decide something are computed again in float64 (the nearest, ambiguous
+    windows, a second distance whose bounds do not settle a ratio test), so the result is that
+    of the float64 brute force, ties included (:class:`_Nearest`)."""
     aT = np.array(np.asarray(d1).T, dtype=np.float64, order="C")  # (D, m1)
-    bT = np.array(np.asarray(d2).T, dtype=np.float64, order="C")
+    sizes = [len(d) for d in d2s]
+    starts = np.concatenate(([0], np.cumsum(sizes)))
+    bT = np.array(np.concatenate([np.asarray(d, dtype=np.float64) for d in d2s]).T, order="C")  # (D, M)
     D, m1 = aT.shape
-    m2 = bT.shape[1]
+    M = bT.shape[1]
     na, nb = np.einsum("ij,ij->j", aT, aT), np.einsum("ij,ij->j", bT, bT)
     if not (np.isfinite(na).all() and np.isfinite(nb).all()):
         raise ValueError("descriptors must be finite (no NaN or inf, squares below 1e308)")
@@ -347,27 +350,53 @@ def _exact_matches(d1: np.ndarray, d2: np.ndarray, mutual: bool, ratio: float | 
     scale = 2.0 ** -int(np.frexp(np.sqrt(big))[1]) if big > 0 else 1.0
     A = np.empty((m1, D + 2), np.float32)
     A[:, :D], A[:, D], A[:, D + 1] = aT.T * scale, na * scale**2, 1.0
-    BT = np.empty((D + 2, m2), np.float32)
-    BT[:D], BT[D], BT[D + 1] = bT * (-2.0 * scale), 1.0, nb * scale**2
-    sq = _product(A, BT)
     k = (2 * D + 16) * _U32
     ra, rb = np.sqrt(na) * scale, np.sqrt(nb) * scale
     unit = 1.0 / scale**2
     second = ratio is not None
-    near = _Nearest(sq, k * (ra + rb.max()) ** 2, unit, second, True, None, lambda r, c: _squared(aT, bT, r, c))
+    cols = mutual or (second and ratio_both)
+    B, w = len(d2s), max(sizes)
+    # the squares of d1 against every d2 as one (B, m1, w) block, each d2 padded to w columns set
+    # to +inf after the product: never anybody's nearest
+    BT = np.zeros((B, D + 2, w), np.float32)
+    sq = _scratch("product", (B, m1, w), np.float32)
+    for b, (s, e) in enumerate(zip(starts[:-1], starts[1:])):
+        BT[b, :D, : e - s] = bT[:, s:e] * (-2.0 * scale)
+        BT[b, D, : e - s], BT[b, D + 1, : e - s] = 1.0, nb[s:e] * scale**2
+        _product(A, BT[b], sq[b])
+        sq[b, :, e - s :] = np.inf
+    block = np.repeat(np.arange(B), m1)
+    rows = np.tile(np.arange(m1), B)
+    rb_max = np.array([rb[s:e].max() for s, e in zip(starts[:-1], starts[1:])])
+
+    def rows_squared(r: np.ndarray | None, c: np.ndarray) -> np.ndarray:
+        """Exact squares of lines r (all when None) of the (B m1, w) block at padded columns c."""
+        r = np.arange(B * m1) if r is None else r
+        return _squared(aT, bT, rows[r], c + starts[block[r]])
+
+    near = _Nearest(sq.reshape(B * m1, w), k * (np.tile(ra, B) + rb_max[block]) ** 2, unit, second, True, None,
+                    rows_squared)
     best = np.sqrt(near.best)
-    keep = _ratio_pass(best, near, ratio, ratio_floor) if second else np.ones(m1, bool)
-    if mutual or (second and ratio_both):
-        # the matched columns d2[j]: the nearest row of d1 to each (and its second distance), on
-        # the transposed squares (rows are faster to scan than columns)
-        sqT = cv2.transpose(sq, _scratch("transposed", (m2, m1), np.float32))
-        back = _Nearest(sqT, k * (ra.max() + rb) ** 2, unit, second and ratio_both, False, near.j,
-                        lambda c, r: _squared(bT, aT, c, r))
+    keep = _ratio_pass(best, near, ratio, ratio_floor) if second else np.ones(B * m1, bool)
+    if cols:
+        # the matched columns of every d2: the nearest row of d1 to each (and its second
+        # distance), on the transposed squares (rows are faster to scan than columns)
+        sqT = _scratch("transposed", (B, w, m1), np.float32)
+        for b in range(B):
+            cv2.transpose(sq[b], sqT[b])
+        col = np.concatenate([np.arange(n) + s for n, s in zip(sizes, starts[:-1])])  # padded -> real column
+        padded = np.concatenate([np.arange(n) + b * w for b, n in enumerate(sizes)])
+        eps_c = np.zeros(B * w)
+        eps_c[padded] = k * (ra.max() + rb) ** 2
+        at = np.full(B * w, -1)
+        at[padded] = col
+        back = _Nearest(sqT.reshape(B * w, m1), eps_c, unit, second and ratio_both, False, near.j + block * w,
+                        lambda c, r: _squared(bT, aT, at[c], r))
         if mutual:
-            keep &= back.j == np.arange(m1)
+            keep &= back.j == rows
         if second and ratio_both:
             keep &= _ratio_pass(best, back, ratio, ratio_floor)
-    return near.j, best, keep
+    return [(near.j[b * m1 : (b + 1) * m1], best[b * m1 : (b + 1) * m1], keep[b * m1 : (b + 1) * m1]) for b in range(B)]
 
 
 def _opencv_two_nearest(q: np.ndarray, t: np.ndarray, norm: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -433,26 +462,17 @@ def match_descriptors(
         raise ValueError(f"ratio must be in (0, 1] or None, got {ratio!r}")
     if len(d1) == 0 or len(d2) == 0:
         return Matches(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    need_cols = mutual or (ratio is not None and ratio_both)
     if isinstance(metric, str):
-        if metric not in ("exact", "gram"):
-            raise ValueError(f"method must be 'exact' or 'gram', got {metric!r}")
-        a, b = np.asarray(d1), np.asarray(d2)
-        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
-            raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
-        j, best, keep = _exact_matches(a, b, mutual, ratio, ratio_floor, ratio_both)
-        keep &= best <= max_distance
-        rows = np.arange(len(a))
-        return Matches(rows[keep], j[keep].astype(np.int64), best[keep])
-    else:
-        a, b = np.asarray(d1), np.asarray(d2)
-        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or a.dtype != b.dtype:
-            raise ValueError(f"descriptors must be (m, D) of one dtype, got {a.shape} {a.dtype} and {b.shape} {b.dtype}")
-        j, best, second = _opencv_two_nearest(a, b, int(metric))
-        rows = np.arange(len(a))
-        if need_cols:
-            back, _, second_back = _opencv_two_nearest(b, a, int(metric))
-            i_back, second_col = back[j], second_back[j]
+        return match_descriptors_many(d1, [d2], metric=metric, mutual=mutual, ratio=ratio, ratio_floor=ratio_floor,
+                                      ratio_both=ratio_both, max_distance=max_distance)[0]
+    a, b = np.asarray(d1), np.asarray(d2)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or a.dtype != b.dtype:
+        raise ValueError(f"descriptors must be (m, D) of one dtype, got {a.shape} {a.dtype} and {b.shape} {b.dtype}")
+    j, best, second = _opencv_two_nearest(a, b, int(metric))
+    rows = np.arange(len(a))
+    if mutual or (ratio is not None and ratio_both):
+        back, _, second_back = _opencv_two_nearest(b, a, int(metric))
+        i_back, second_col = back[j], second_back[j]
     keep = best <= max_distance
     if mutual:
         keep &= i_back == rows
@@ -460,6 +480,46 @@ def match_descriptors(
         for sec in (second, second_col) if ratio_both else (second,):
             keep &= best < ratio * (np.maximum(sec, ratio_floor) if ratio_floor > 0 else sec)
     return Matches(rows[keep], j[keep].astype(np.int64), best[keep])
+
+
+def match_descriptors_many(
+    d1: np.ndarray,
+    d2s: list[np.ndarray],
+    *,
+    metric: str = "exact",
+    mutual: bool = True,
+    ratio: float | None = None,
+    ratio_floor: float = 0.0,
+    ratio_both: bool = False,
+    max_distance: float = np.inf,
+) -> list[Matches]:
+    """:func:`match_descriptors` of ``d1`` against each set of ``d2s`` (exact L2 only): the same
+    matches, distances and order as one call per set, with one matrix product for all of them
+    (a robot matching its features with every neighbour's)."""
+    if metric not in ("exact", "gram"):
+        raise ValueError(f"method must be 'exact' or 'gram', got {metric!r}")
+    if ratio is not None and not 0 < ratio <= 1:
+        raise ValueError(f"ratio must be in (0, 1] or None, got {ratio!r}")
+    a = np.asarray(d1)
+    bs = [np.asarray(d) for d in d2s]
+    empty = Matches(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    full = [b for b in bs if len(b)]
+    if len(a) == 0 or not full:
+        return [empty for _ in bs]
+    for b in full:
+        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+            raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
+    found = iter(_exact_matches(a, full, mutual, ratio, ratio_floor, ratio_both))
+    rows = np.arange(len(a))
+    out = []
+    for b in bs:
+        if not len(b):
+            out.append(empty)
+            continue
+        j, best, keep = next(found)
+        keep = keep & (best <= max_distance)
+        out.append(Matches(rows[keep], j[keep].astype(np.int64), best[keep]))
+    return out
 
 
 def match_features(f1: Features, f2: Features, strategy: str = "crosscheck", ratio: float = 0.8) -> Matches:

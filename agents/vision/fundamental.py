@@ -20,11 +20,14 @@ from .camera_geometry import check_points, hartley_normalization, null_vector, s
 __all__ = [
     "fundamental_from_pose",
     "eight_point",
+    "eight_point_many",
+    "segments",
     "usac_params",
     "estimate_fundamental_robust",
     "epipoles",
     "epipolar_residuals",
     "sampson_distance",
+    "sampson_distance_many",
     "enforce_rank2",
 ]
 
@@ -75,6 +78,74 @@ def eight_point(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     F = enforce_rank2(f.reshape(3, 3))
     F = T2.T @ F @ T1
     return F / np.linalg.norm(F)
+
+
+def segments(xs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point sets (N_b, 2) stacked: (points (sum N_b, 2) float64, starts (B,), segment id of each
+    row); every set must be non-empty."""
+    n = np.array([len(x) for x in xs], np.int64)
+    starts = np.concatenate(([0], np.cumsum(n)[:-1]))
+    return np.concatenate([np.asarray(x, float).reshape(-1, 2) for x in xs]), starts, np.repeat(np.arange(len(xs)), n)
+
+
+def eight_point_many(x1s: list[np.ndarray], x2s: list[np.ndarray], tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """The normalised 8-point algorithm of :func:`eight_point` for B pairs of match sets at once
+    (x2^T F x1 = 0): (F (B, 3, 3) unit Frobenius norm and rank 2, valid (B,) bool).
+
+    Same algorithm (per pair Hartley normalisation, the rows of 000's FM slide, rank-2
+    enforcement), solved through the 9 x 9 normal matrices A^T A of the pairs in one batched
+    symmetric eigen-decomposition (as OpenCV's FM_8POINT) instead of one SVD of A per pair: F
+    agrees with :func:`eight_point` to about 1e-16 (sigma_1 / sigma_8)^2 relative. A pair is
+    invalid (F = 0) with fewer than 8 matches, coincident points, or a design matrix of rank < 8
+    (second smallest eigenvalue below ``tol`` times the largest, i.e. sigma_8 / sigma_1 below
+    sqrt(tol): collinear points, coincident cameras, points related by a homography). Each pair's
+    result depends on its own matches only."""
+    B = len(x1s)
+    F = np.zeros((B, 3, 3))
+    ok = np.array([len(a) >= 8 and len(a) == len(b) for a, b in zip(x1s, x2s)], bool)
+    if not ok.any():
+        return F, ok
+    use = np.flatnonzero(ok)
+    n = np.array([len(x1s[b]) for b in use])
+    starts = np.concatenate(([0], np.cumsum(n)[:-1]))
+    seg = np.repeat(np.arange(len(use)), n)
+    X = np.concatenate([np.hstack([np.asarray(x1s[b], float), np.asarray(x2s[b], float)]) for b in use])  # (N, 4)
+    # Hartley normalisation of both images' points, per pair: centroid 0, mean distance sqrt(2)
+    c = np.add.reduceat(X, starts, axis=0) / n[:, None]                                       # (P, 4)
+    Xc = X - c[seg]
+    sq = Xc * Xc
+    d = np.add.reduceat(np.sqrt(np.stack([sq[:, 0] + sq[:, 1], sq[:, 2] + sq[:, 3]], 1)), starts, axis=0) / n[:, None]
+    good = (d > 1e-12).all(axis=1)
+    s = np.sqrt(2.0) / np.where(d > 1e-12, d, 1.0)                                             # (P, 2)
+    h1 = np.concatenate([Xc[:, :2] * s[seg, :1], np.ones((len(X), 1))], axis=1)
+    h2 = np.concatenate([Xc[:, 2:] * s[seg, 1:], np.ones((len(X), 1))], axis=1)
+    A = (h2[:, :, None] * h1[:, None, :]).reshape(-1, 9)   # rows (xb xa, xb ya, xb, yb xa, ..., xa, ya, 1)
+    ends = np.append(starts[1:], len(A))
+    M = np.stack([A[a:b].T @ A[a:b] for a, b in zip(starts, ends)])
+    w, V = np.linalg.eigh(M)
+    good &= w[:, 1] >= tol * w[:, 8]
+    U, S, Vt = np.linalg.svd(V[:, :, 0].reshape(-1, 3, 3))
+    S[:, 2] = 0.0
+    # back to pixels: F = T2^T Fn T1 with T = [[s, 0, -s cx], [0, s, -s cy], [0, 0, 1]]
+    T = np.zeros((2, len(use), 3, 3))
+    T[:, :, 0, 0] = T[:, :, 1, 1] = s.T
+    T[:, :, 0, 2], T[:, :, 1, 2], T[:, :, 2, 2] = -(s * c[:, [0, 2]]).T, -(s * c[:, [1, 3]]).T, 1.0
+    Fu = np.transpose(T[1], (0, 2, 1)) @ (U * S[:, None, :]) @ Vt @ T[0]
+    Fu /= np.linalg.norm(Fu, axis=(1, 2), keepdims=True)
+    F[use[good]] = Fu[good]
+    ok[use] = good
+    return F, ok
+
+
+def sampson_distance_many(F: np.ndarray, x1: np.ndarray, x2: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """:func:`sampson_distance` of stacked matches x1, x2 (N, 2), row n against F[seg[n]]."""
+    h1, h2 = to_homogeneous(x1), to_homogeneous(x2)
+    Fs = F[seg]
+    Fx1 = np.einsum("nij,nj->ni", Fs, h1)
+    Ftx2 = np.einsum("nji,nj->ni", Fs, h2)
+    r = np.einsum("ij,ij->i", h2, Fx1)
+    den = Fx1[:, 0] ** 2 + Fx1[:, 1] ** 2 + Ftx2[:, 0] ** 2 + Ftx2[:, 1] ** 2
+    return np.abs(r) / np.sqrt(np.maximum(den, 1e-300))
 
 
 def usac_params(method: str, threshold: float, confidence: float, max_iters: int,

@@ -303,6 +303,55 @@ def _pyramid(plane: TexturedPlane) -> list[tuple[np.ndarray, np.ndarray]]:
     return hit
 
 
+_RAYS: dict[tuple[bytes, int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _rays(K: np.ndarray, w: int, h: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(uu, vv, rays) of a camera: pixel coordinates (h, w) and K^-1 [u v 1] (h, w, 3), computed
+    once per (K, size) (a few cameras at a time: the last 8 are kept)."""
+    key = (K.tobytes(), w, h)
+    hit = _RAYS.get(key)
+    if hit is None:
+        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        rays = np.stack([uu, vv, np.ones_like(uu)], axis=-1) @ np.linalg.inv(K).T  # (h, w, 3), z = 1
+        for a in (uu, vv, rays):
+            a.setflags(write=False)
+        if len(_RAYS) >= 8:
+            _RAYS.pop(next(iter(_RAYS)))
+        hit = _RAYS[key] = (uu, vv, rays)
+    return hit
+
+
+def _plane_window(K: np.ndarray, eu: np.ndarray, ev: np.ndarray, p0: np.ndarray, pad: tuple[float, float],
+                  near: float, w: int, h: int) -> tuple[tuple[slice, slice], bool] | None:
+    """The image window (rows, cols) that can show the parallelogram p0 + a eu + b ev (camera
+    frame), a, b in [-pad, 1 + pad]: the bounding box of its part in front of z = near,
+    projected, plus 2 pixels, and whether all of it is beyond z = near; None when no part of it
+    is in front or in the image. ``pad`` (in units of the edges) covers the texels that
+    interpolation reaches beyond the edges."""
+    pu, pv = pad
+    corners = [p0 + a * eu + b * ev for a, b in ((-pu, -pv), (1 + pu, -pv), (1 + pu, 1 + pv), (-pu, 1 + pv))]
+    poly = []
+    for k, c in enumerate(corners):  # clip against z >= near (Sutherland-Hodgman, one plane)
+        d = corners[k - 1]
+        if c[2] >= near:
+            if d[2] < near:
+                poly.append(d + (c - d) * (near - d[2]) / (c[2] - d[2]))
+            poly.append(c)
+        elif d[2] >= near:
+            poly.append(d + (c - d) * (near - d[2]) / (c[2] - d[2]))
+    if not poly:
+        return None
+    q = np.asarray(poly) @ K.T
+    uv = q[:, :2] / q[:, 2:3]
+    c0, r0 = np.floor(uv.min(axis=0)) - 2
+    c1, r1 = np.ceil(uv.max(axis=0)) + 3
+    c0, r0, c1, r1 = max(int(c0), 0), max(int(r0), 0), min(int(c1), w), min(int(r1), h)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    return (slice(r0, r1), slice(c0, c1)), all(c[2] > near for c in corners)
+
+
 def _rasterise(
     K: np.ndarray, image_size: tuple[int, int], T_world_camera: np.ndarray, scene: Iterable[TexturedPlane],
     background: Sequence[int], near: float,
@@ -310,35 +359,47 @@ def _rasterise(
     K, w, h, T = _check_inputs(K, image_size, T_world_camera)
     R_cw = T[:3, :3].T
     t_cw = -R_cw @ T[:3, 3]
-    Kinv = np.linalg.inv(K)
-    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    rays = np.stack([uu, vv, np.ones_like(uu)], axis=-1) @ Kinv.T  # (h, w, 3), z = 1
+    uu, vv, rays = _rays(K, w, h)
     img = np.empty((h, w, 3), np.uint8)
-    img[:] = np.asarray(background, dtype=np.uint8)
+    img.reshape(h, w * 3)[:] = np.tile(np.asarray(background, dtype=np.uint8), w)  # row by row: a plain copy
     zbuf = np.full((h, w), np.inf)
     for plane in _flatten(scene):
         eu = R_cw @ plane.edge_u
         ev = R_cw @ plane.edge_v
         p0 = R_cw @ plane.corner + t_cw
-        nrm = np.cross(eu, ev)
+        nrm = np.array([eu[1] * ev[2] - eu[2] * ev[1], eu[2] * ev[0] - eu[0] * ev[2], eu[0] * ev[1] - eu[1] * ev[0]])
         num = float(nrm @ p0)
         if abs(num) < 1e-12:
             continue  # camera centre on the plane: seen edge-on
-        with np.errstate(divide="ignore", invalid="ignore"):
-            depth = num / (rays @ nrm)
-        front = (depth > near) & (depth < zbuf)
-        box = _bounding_box(front)
-        if box is None:
-            continue
         levels = _pyramid(plane)
-        lev = _mip_levels(_plane_homography(K, eu, ev, p0, plane.texture.shape), uu[box], vv[box], len(levels))
-        if lev is None:
+        top = levels[-1][0].shape  # a texel of the coarsest level: how far interpolation reaches past the edges
+        found = _plane_window(K, eu, ev, p0, (1.0 / top[1], 1.0 / top[0]), near, w, h)
+        if found is None:
             continue
-        front_b = front[box]
-        for L in np.flatnonzero(np.bincount(lev[front_b], minlength=len(levels))):
+        win, in_front = found
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth_w = num / (rays[win] @ nrm)
+        front_w = depth_w < zbuf[win]
+        if not in_front:  # (when the whole parallelogram is beyond z = near, so is every pixel it covers)
+            front_w &= depth_w > near
+        inner = _bounding_box(front_w)
+        if inner is None:
+            continue
+        box = (slice(win[0].start + inner[0].start, win[0].start + inner[0].stop),
+               slice(win[1].start + inner[1].start, win[1].start + inner[1].stop))
+        depth = depth_w[inner]
+        front_b = front_w[inner]
+        found = _mip_levels(_plane_homography(K, eu, ev, p0, plane.texture.shape), uu[box], vv[box], len(levels))
+        if found is None:
+            continue
+        lev, present = found
+        for L in present:
             tex, a = levels[L]
-            mask = front_b & (lev == L)
-            rs, cs = _bounding_box(mask)  # within the plane's window; in the image:
+            mask = front_b if isinstance(lev, int) else front_b & (lev == L)
+            inside = _bounding_box(mask)
+            if inside is None:
+                continue
+            rs, cs = inside  # within the plane's box; in the image:
             r0, c0 = box[0].start + rs.start, box[1].start + cs.start
             sub = (slice(r0, box[0].start + rs.stop), slice(c0, box[1].start + cs.stop))
             # warp into the sub-window only: G followed by the shift of its top-left corner
@@ -348,9 +409,9 @@ def _rasterise(
             # level 0 is the binary alpha as given; coarser levels are coverage, interpolated
             interp = cv2.INTER_NEAREST if L == 0 else cv2.INTER_LINEAR
             cover = cv2.warpPerspective(a, G, size, flags=interp, borderMode=cv2.BORDER_CONSTANT) > 127
-            sel = cover & mask[rs, cs]
-            img[sub][sel] = warped[sel]
-            zbuf[sub][sel] = depth[sub][sel]
+            sel = (cover & mask[rs, cs]).view(np.uint8)
+            cv2.copyTo(warped, sel, img[sub])  # in place, where sel
+            cv2.copyTo(np.ascontiguousarray(depth[rs, cs]), sel, zbuf[sub])
     return img, zbuf
 
 
@@ -369,20 +430,42 @@ def _plane_homography(K: np.ndarray, eu: np.ndarray, ev: np.ndarray, p0: np.ndar
     return K @ np.column_stack([eu / tw, ev / th, p0 + 0.5 * eu / tw + 0.5 * ev / th])
 
 
-def _mip_levels(G: np.ndarray, uu: np.ndarray, vv: np.ndarray, n_levels: int) -> np.ndarray | None:
-    """Mip level of each pixel: round(log2 of its footprint in level-0 texels), the footprint being
-    sqrt |det J| of the image -> texture map Ginv, |det J| = |det Ginv| / |w|^3 with w the third
-    coordinate of Ginv [u v 1] (the Jacobian of a homography). Level 0 wherever a pixel covers less
-    than about 1.4 texels: near textures are drawn as sampled, far ones from their prefiltered
-    (box-filtered) levels, so that they do not alias. None if the plane is seen edge-on."""
+def _mip_levels(G: np.ndarray, uu: np.ndarray, vv: np.ndarray, n_levels: int) -> tuple[np.ndarray | int, range] | None:
+    """Mip level of each pixel of the window (uu, vv) of the pixel grid: round(log2 of its
+    footprint in level-0 texels), the footprint being sqrt |det J| of the image -> texture map
+    Ginv, |det J| = |det Ginv| / |w|^3 with w the third coordinate of Ginv [u v 1] (the Jacobian
+    of a homography). Level 0 wherever a pixel covers less than about 1.4 texels: near textures
+    are drawn as sampled, far ones from their prefiltered (box-filtered) levels, so that they do
+    not alias. Returns (the levels, an int when the whole window has one, and the range of levels
+    that occur), or None if the plane is seen edge-on."""
     det = np.linalg.det(G)
     if abs(det) < 1e-18:
         return None
     Gi = np.linalg.inv(G)
-    wz = np.abs(Gi[2, 0] * uu + Gi[2, 1] * vv + Gi[2, 2])
-    # level L where 4^(L - 1/2) <= |det J| < 4^(L + 1/2), i.e. |w|^3 within the mirrored bounds
+    # level L where 4^(L - 1/2) <= |det J| < 4^(L + 1/2), i.e. x = |w|^3 within the mirrored
+    # bounds: L = #{k: x <= bound_k}. |w| is |affine| in (u, v), so over the window it ranges
+    # between its corners' values (or 0 where it changes sign): only the bounds in that range are
+    # compared pixel by pixel, the others count for every pixel or none (1e-9 relative margin
+    # for rounding).
     bounds = np.abs(1.0 / det) / 4.0 ** (np.arange(n_levels - 1) + 0.5)
-    return np.searchsorted(-bounds, -(wz * wz * wz), side="right")
+    u, v = np.array([uu[0, 0], uu[0, -1], uu[0, 0], uu[0, -1]]), np.array([vv[0, 0], vv[0, 0], vv[-1, 0], vv[-1, 0]])
+    t = Gi[2, 0] * u + Gi[2, 1] * v + Gi[2, 2]
+    lo = 0.0 if t.min() <= 0 <= t.max() else float(np.abs(t).min()) ** 3
+    hi = float(np.abs(t).max()) ** 3
+    everywhere = int(np.sum(bounds > hi * (1 + 1e-9)))
+    varying = bounds[(bounds <= hi * (1 + 1e-9)) & (bounds >= lo * (1 - 1e-9))]
+    if len(varying) == 0:
+        return everywhere, range(everywhere, everywhere + 1)
+    # (Gi20 u varies along rows of the window and Gi21 v along its columns)
+    wz = (Gi[2, 0] * uu[:1]) + (Gi[2, 1] * vv[:, :1])
+    wz += Gi[2, 2]
+    np.abs(wz, out=wz)
+    x = wz * wz
+    x *= wz
+    lev = np.full(x.shape, everywhere, np.uint8)
+    for b in varying:
+        lev += x <= b
+    return lev, range(everywhere, everywhere + len(varying) + 1)
 
 
 def _pixel_noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:
