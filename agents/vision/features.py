@@ -18,6 +18,8 @@ Source: 000_591438af36df7527.txt, slide "Features": Harris corner extractor, lin
 
 from __future__ import annotations
 
+import itertools
+import math
 import threading
 from dataclasses import dataclass
 from functools import lru_cache
@@ -213,7 +215,7 @@ def _scratch(slot: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
     """A work array of ``shape`` reused from call to call (one per thread and slot, grown as
     needed; its contents are garbage). A fresh array of a few hundred kB per call costs more in
     page faults than the arithmetic done in it, as the allocator hands the memory back each time."""
-    n = int(np.prod(shape))
+    n = math.prod(shape)
     buf = getattr(_SCRATCH, slot, None)
     if buf is None or buf.size < n or buf.dtype != dtype:
         buf = np.empty(max(n, 4096), dtype)
@@ -253,80 +255,84 @@ class _Nearest:
     """Exact nearest column of each row of float32 squared distances ``q`` (n, m) (or of the rows
     ``sub``, indices that may repeat), from the float32 candidates and exact re-checks.
 
-    ``eps`` (n,) bounds |q - exact squares / unit|. Per row: j0 the float32 argmin, j1 the
-    runner-up. When no other index lies within 2 eps of the float32 minimum, j0 is the exact
-    nearest; with ``second``, when moreover no third index lies within 2 eps of j1's value, j1 is
-    the exact second nearest, whose squared distance is then known to lie in unit * [q_j1 - eps,
-    q_j1 + eps] (``lo``, ``hi``; :meth:`exact_second` computes it where a decision needs it).
-    Other rows are scanned in full on exact distances (lowest index on equal distances).
-    ``squared(rows, cols)`` gives exact squared distances (rows None: all, in order). Results:
-    ``j``, ``best`` (exact squared distance, when ``values``), ``lo`` and ``hi`` (with ``second``)."""
+    ``eps`` (n,) bounds |q - exact squares / unit|. Per row: j0 is the float32 argmin and lo2 the
+    second smallest float32 value. When no other index lies within 2 eps of the minimum
+    (lo2 > q_j0 + 2 eps), j0 is the exact nearest; other rows are scanned in full on exact
+    distances (lowest index on equal distances). As order statistics move by at most the
+    perturbation, the exact second smallest squared distance lies in unit * [lo2 - eps, lo2 + eps]
+    (``lo``, ``hi``, with ``second``); :meth:`exact_second` scans for it where a decision needs it.
+    ``squared(rows, cols)`` gives exact squared distances. Results: ``j``, ``low`` (a lower bound
+    of the nearest squared distance / unit) and :meth:`best` (the exact nearest squared distances
+    of given rows)."""
 
-    def __init__(self, q: np.ndarray, eps: np.ndarray, unit: float, second: bool, values: bool,
-                 sub: np.ndarray | None, squared: Callable[[np.ndarray | None, np.ndarray], np.ndarray]) -> None:
+    def __init__(self, q: np.ndarray, eps: np.ndarray, unit: float, second: bool, sub: np.ndarray | None,
+                 squared: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> None:
         n, m = q.shape
         rows = np.arange(n)
-        self.lines = rows if sub is None else sub
-        self.squared = squared
+        self.q, self.lines, self.squared = q, (rows if sub is None else sub), squared
         j0 = q.argmin(1)
+        lo = q[rows, j0]
         if m == 1:
-            amb = np.zeros(n, bool)
-            j1, lo2 = j0, np.full(n, np.inf)
+            lo2 = np.full(n, np.inf)
         else:
-            lo = q[rows, j0]
             q[rows, j0] = np.inf
-            j1 = q.argmin(1)
-            lo2 = q[rows, j1].astype(np.float64)
-            amb = lo2 <= lo + 2 * eps
-            if second and m > 2:
-                q[rows, j1] = np.inf
-                lo3 = q[rows, q.argmin(1)]
-                amb |= (lo3 <= lo2 + 2 * eps) & (lo3 < np.inf)  # (inf: padding, no third candidate)
-                q[rows, j1] = lo2
+            lo2 = q[rows, q.argmin(1)].astype(np.float64)
             q[rows, j0] = lo
         if sub is not None:
-            j0, j1, lo2, amb, eps = j0[sub], j1[sub], lo2[sub], amb[sub], eps[sub]
-        self.j, self.j1 = j0.copy(), j1
-        self.best = squared(sub, j0) if values else None
+            j0, lo, lo2, eps = j0[sub], lo[sub], lo2[sub], eps[sub]
+        self.j, self.lo2, self.eps = j0.copy(), lo2, eps
+        self.low = lo - eps
+        self.exact = np.full(len(j0), np.nan)  # the exact nearest squares found so far
         self.lo = np.maximum(lo2 - eps, 0.0) * unit if second else None
         self.hi = (lo2 + eps) * unit if second else None
-        k = np.flatnonzero(amb)
+        k = np.flatnonzero(lo2 <= lo + 2 * eps)
         if len(k):
-            # every index that can be the nearest or the second nearest of those rows
-            window = q[self.lines[k]]
-            rr, cc = np.nonzero((window <= (lo2[k] + 2 * eps[k])[:, None]) & (window < np.inf))
-            jj, bb, ss = _nearest(rr, cc, squared(self.lines[k][rr], cc))
-            self.j[k] = jj
-            if values:
-                self.best[k] = bb
+            self.j[k], self.exact[k], sec = self._scan(k)
             if second:
-                self.lo[k], self.hi[k] = ss, ss
+                self.lo[k], self.hi[k] = sec, sec
+
+    def _scan(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(nearest, its exact square, the exact second square) of the rows k, from every index
+        within 2 eps of their second smallest float32 value (which holds the nearest and the
+        second nearest)."""
+        window = self.q[self.lines[k]]
+        rr, cc = np.nonzero((window <= (self.lo2[k] + 2 * self.eps[k])[:, None]) & (window < np.inf))
+        return _nearest(rr, cc, self.squared(self.lines[k][rr], cc))
+
+    def best(self, idx: np.ndarray) -> np.ndarray:
+        """The exact nearest squared distances of the rows ``idx``."""
+        out = self.exact[idx]
+        todo = np.isnan(out)
+        if todo.any():
+            out[todo] = self.squared(self.lines[idx[todo]], self.j[idx[todo]])
+        return out
 
     def exact_second(self, idx: np.ndarray) -> np.ndarray:
-        """The exact second squared distance of the rows ``idx`` whose bounds differ (then j1's)."""
-        return self.squared(self.lines[idx], self.j1[idx])
+        """The exact second squared distance of the rows ``idx``."""
+        return self._scan(idx)[2]
 
 
-def _ratio_pass(best: np.ndarray, side: _Nearest, ratio: float, floor: float) -> np.ndarray:
-    """Lowe's test best < ratio * max(second, floor) (floor 0: against second) with the second
-    distance of ``side``; decided on its bounds where they decide it, on the exact value else."""
+def _ratio_pass(best: np.ndarray, side: _Nearest, idx: np.ndarray, ratio: float, floor: float) -> np.ndarray:
+    """Lowe's test best < ratio * max(second, floor) (floor 0: against second) for the rows
+    ``idx`` of ``side`` (best: their distances); decided on the second's bounds where they decide
+    it, on its exact value else."""
     def limit(sq: np.ndarray) -> np.ndarray:
         s = np.sqrt(sq)
         return ratio * (np.maximum(s, floor) if floor > 0 else s)
 
-    ok = best < limit(side.lo)
-    unsure = np.flatnonzero(~ok & (best < limit(side.hi)))
+    ok = best < limit(side.lo[idx])
+    unsure = np.flatnonzero(~ok & (best < limit(side.hi[idx])))
     if len(unsure):
-        ok[unsure] = best[unsure] < limit(side.exact_second(unsure))
+        ok[unsure] = best[unsure] < limit(side.exact_second(idx[unsure]))
     return ok
 
 
 def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: float | None, ratio_floor: float,
-                   ratio_both: bool) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+                   ratio_both: bool, max_distance: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per descriptor set d2 of ``d2s``: (j, best, keep), for every row of d1 its exact L2
-    nearest row j of d2, that distance (float64, bit for bit the float64 brute force's:
-    sqrt(sum (a - b)^2) summed in order, as scipy's cdist), and whether the pair passes the
-    mutual and ratio tests of :func:`match_descriptors`.
+    nearest row j of d2, that distance where the pair is kept (float64, bit for bit the float64
+    brute force's: sqrt(sum (a - b)^2) summed in order, as scipy's cdist; inf elsewhere), and
+    whether the pair passes the tests of :func:`match_descriptors` (mutual, ratio, gate).
 
     Squared distances come from one float32 product of d1 with every d2 at once,
     [a, |a|^2, 1] . [-2 b, 1, |b|^2] (on the descriptors scaled by a power of two to |a|, |b|
@@ -334,15 +340,15 @@ def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: f
     roundoff: the rounding of the inputs to float32, the D + 2 term dot product and its sum;
     about twice the worst case). Indices within 2 eps of a row's float32 minimum are its
     candidates: for well separated descriptors the argmin alone, which is then the exact nearest.
-    The distances that decide something are computed again in float64 (the nearest, ambiguous
-    windows, a second distance whose bounds do not settle a ratio test), so the result is that
-    of the float64 brute force, ties included (:class:`_Nearest`)."""
+    The distances that decide something are computed again in float64 (ambiguous windows, the
+    nearest distance of the rows that can pass the gate and the mutual test, a second distance
+    whose bounds do not settle a ratio test), so the result is that of the float64 brute force,
+    ties included (:class:`_Nearest`)."""
     aT = np.array(np.asarray(d1).T, dtype=np.float64, order="C")  # (D, m1)
     sizes = [len(d) for d in d2s]
-    starts = np.concatenate(([0], np.cumsum(sizes)))
-    bT = np.array(np.concatenate([np.asarray(d, dtype=np.float64) for d in d2s]).T, order="C")  # (D, M)
+    starts = np.array([0, *itertools.accumulate(sizes)])
+    bT = np.array((np.concatenate(d2s) if len(d2s) > 1 else np.asarray(d2s[0])).T, dtype=np.float64, order="C")  # (D, M)
     D, m1 = aT.shape
-    M = bT.shape[1]
     na, nb = np.einsum("ij,ij->j", aT, aT), np.einsum("ij,ij->j", bT, bT)
     if not (np.isfinite(na).all() and np.isfinite(nb).all()):
         raise ValueError("descriptors must be finite (no NaN or inf, squares below 1e308)")
@@ -354,48 +360,58 @@ def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: f
     ra, rb = np.sqrt(na) * scale, np.sqrt(nb) * scale
     unit = 1.0 / scale**2
     second = ratio is not None
-    cols = mutual or (second and ratio_both)
     B, w = len(d2s), max(sizes)
     # the squares of d1 against every d2 as one (B, m1, w) block, each d2 padded to w columns set
     # to +inf after the product: never anybody's nearest
-    BT = np.zeros((B, D + 2, w), np.float32)
+    BT = np.empty((B, D + 2, w), np.float32)
     sq = _scratch("product", (B, m1, w), np.float32)
     for b, (s, e) in enumerate(zip(starts[:-1], starts[1:])):
         BT[b, :D, : e - s] = bT[:, s:e] * (-2.0 * scale)
         BT[b, D, : e - s], BT[b, D + 1, : e - s] = 1.0, nb[s:e] * scale**2
+        BT[b, :, e - s :] = 0.0
         _product(A, BT[b], sq[b])
         sq[b, :, e - s :] = np.inf
-    block = np.repeat(np.arange(B), m1)
-    rows = np.tile(np.arange(m1), B)
-    rb_max = np.array([rb[s:e].max() for s, e in zip(starts[:-1], starts[1:])])
-
-    def rows_squared(r: np.ndarray | None, c: np.ndarray) -> np.ndarray:
-        """Exact squares of lines r (all when None) of the (B m1, w) block at padded columns c."""
-        r = np.arange(B * m1) if r is None else r
-        return _squared(aT, bT, rows[r], c + starts[block[r]])
-
-    near = _Nearest(sq.reshape(B * m1, w), k * (np.tile(ra, B) + rb_max[block]) ** 2, unit, second, True, None,
-                    rows_squared)
-    best = np.sqrt(near.best)
-    keep = _ratio_pass(best, near, ratio, ratio_floor) if second else np.ones(B * m1, bool)
-    if cols:
+    if B == 1:
+        rows, rb_max, eps_r = np.arange(m1), None, k * (ra + rb.max()) ** 2
+        near = _Nearest(sq[0], eps_r, unit, second, None, lambda r, c: _squared(aT, bT, r, c))
+    else:
+        block = np.repeat(np.arange(B), m1)
+        rows = np.tile(np.arange(m1), B)
+        rb_max = np.maximum.reduceat(rb, starts[:-1])
+        near = _Nearest(sq.reshape(B * m1, w), k * (np.tile(ra, B) + rb_max[block]) ** 2, unit, second, None,
+                        lambda r, c: _squared(aT, bT, rows[r], c + starts[block[r]]))
+    # the rows that can pass: within the gate on their float32 bound, and mutual nearest neighbours
+    keep = near.low <= (max_distance * scale) ** 2 if np.isfinite(max_distance) else np.ones(len(rows), bool)
+    back = None
+    if mutual or (second and ratio_both):
         # the matched columns of every d2: the nearest row of d1 to each (and its second
         # distance), on the transposed squares (rows are faster to scan than columns)
         sqT = _scratch("transposed", (B, w, m1), np.float32)
         for b in range(B):
             cv2.transpose(sq[b], sqT[b])
-        col = np.concatenate([np.arange(n) + s for n, s in zip(sizes, starts[:-1])])  # padded -> real column
-        padded = np.concatenate([np.arange(n) + b * w for b, n in enumerate(sizes)])
-        eps_c = np.zeros(B * w)
-        eps_c[padded] = k * (ra.max() + rb) ** 2
-        at = np.full(B * w, -1)
-        at[padded] = col
-        back = _Nearest(sqT.reshape(B * w, m1), eps_c, unit, second and ratio_both, False, near.j + block * w,
-                        lambda c, r: _squared(bT, aT, at[c], r))
+        eps_c = k * (ra.max() + rb) ** 2
+        if B == 1:
+            back = _Nearest(sqT[0], eps_c, unit, second and ratio_both, near.j, lambda c, r: _squared(bT, aT, c, r))
+        else:
+            padded = np.concatenate([np.arange(n) + b * w for b, n in enumerate(sizes)])  # real column -> padded
+            eps_p = np.zeros(B * w)
+            eps_p[padded] = eps_c
+            at = np.full(B * w, -1)
+            at[padded] = np.arange(len(padded))
+            back = _Nearest(sqT.reshape(B * w, m1), eps_p, unit, second and ratio_both, near.j + block * w,
+                            lambda c, r: _squared(bT, aT, at[c], r))
         if mutual:
             keep &= back.j == rows
-        if second and ratio_both:
-            keep &= _ratio_pass(best, back, ratio, ratio_floor)
+    idx = np.flatnonzero(keep)
+    best = np.full(len(rows), np.inf)
+    best[idx] = np.sqrt(near.best(idx))
+    keep[idx] = best[idx] <= max_distance
+    if second:
+        idx = np.flatnonzero(keep)
+        keep[idx] = _ratio_pass(best[idx], near, idx, ratio, ratio_floor)
+        if ratio_both:
+            idx = np.flatnonzero(keep)
+            keep[idx] = _ratio_pass(best[idx], back, idx, ratio, ratio_floor)
     return [(near.j[b * m1 : (b + 1) * m1], best[b * m1 : (b + 1) * m1], keep[b * m1 : (b + 1) * m1]) for b in range(B)]
 
 
@@ -509,7 +525,7 @@ def match_descriptors_many(
     for b in full:
         if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
             raise ValueError(f"descriptors must be (m, D) with the same D, got {a.shape} and {b.shape}")
-    found = iter(_exact_matches(a, full, mutual, ratio, ratio_floor, ratio_both))
+    found = iter(_exact_matches(a, full, mutual, ratio, ratio_floor, ratio_both, max_distance))
     rows = np.arange(len(a))
     out = []
     for b in bs:
@@ -517,7 +533,6 @@ def match_descriptors_many(
             out.append(empty)
             continue
         j, best, keep = next(found)
-        keep = keep & (best <= max_distance)
         out.append(Matches(rows[keep], j[keep].astype(np.int64), best[keep]))
     return out
 
