@@ -16,6 +16,18 @@
   processes (run it under ``unshare -n``: Ray binds beyond loopback).
 - ``inprocess_vs_mpe``: agent-steps per second of the inprocess executor at N = 30 against
   PettingZoo MPE's simple_spread_v3 (package mpe2) at N = 30. Goal: at least 10x.
+- ``matcher``: agents.vision.features.match_descriptors against a bare cv2.BFMatcher(...).knnMatch
+  (k = 2, one direction) on the same descriptors: two robots' landmark views of
+  epipole_consensus (float32, D = 32) with the option sets of its callers (epipole consensus:
+  mutual + gate; servo planar target: mutual + ratio; association: mutual + both ratios + gate),
+  SIFT of the vision test scene (D = 128) cross-checked, and ORB (Hamming, OpenCV's norm).
+  Goal: at most 1.2x the time of knnMatch, which does less (no mutual check, no exact distances).
+- ``render``: swarm.sensing.render.render of the vision test scene (floor, wall, box; 640 x 480)
+  against bare cv2.warpPerspective of the same planes' textures (level 0, no z-buffer, no mip
+  levels, no alpha), once into the full frame per plane and once into each plane's bounding
+  window. Goal: within 2x of the bare warps.
+- The whole epipole_consensus tick before/after is an A/B of two source trees:
+  ``python benchmarks/ab_epipole_consensus.py <baseline tree> .`` (goal: 10x fewer s per tick).
 """
 
 from __future__ import annotations
@@ -264,6 +276,99 @@ def bench_ray_scaling(quick: bool = False) -> list[dict]:
     return rows
 
 
+def _landmark_views() -> tuple[np.ndarray, np.ndarray]:
+    """The landmark descriptors of the two robots of epipole_consensus (at its start) that share
+    the most landmarks (float32, D = 32)."""
+    from swarm import config
+    from swarm.runtime.tick import Simulation
+
+    sim = Simulation(config.load("epipole_consensus", ["metrics=[]"]))
+    sim.reset()
+    obs, truths = sim.sensing.observe(sim.world, sim.sensing_rng)
+    sim.close()
+    ids = [set(t["camera"]["ids"].tolist()) for t in truths]
+    i, j = max(((i, j) for i in range(len(ids)) for j in range(i + 1, len(ids))), key=lambda p: len(ids[p[0]] & ids[p[1]]))
+    return np.asarray(obs[i]["camera"].desc, np.float32), np.asarray(obs[j]["camera"].desc, np.float32)
+
+
+def _vision_scene():
+    """The vision test scene (tests/vision/vision_scenes.py): K, image size, its first camera, planes."""
+    from agents.vision.camera_geometry import intrinsics, look_at
+    from swarm.sensing.render import box_solid, floor_plane, wall_plane
+
+    planes = [floor_plane(seed=1), wall_plane((-5, 4), (5, 4), 3.0, seed=2)] + box_solid((1.0, 1.5, 0.4), (0.8, 0.8, 0.8), seed=3)
+    T = look_at(np.array([0.0, -2.5, 1.4]), np.array([0.2, 4.0, 1.2]))
+    return intrinsics(500.0, 500.0, 319.5, 239.5), (640, 480), T, planes
+
+
+def bench_matcher(quick: bool = False) -> list[dict]:
+    import cv2
+
+    from agents.vision.features import detect_and_describe, match_descriptors
+    from swarm.sensing.render import render
+
+    a, b = _landmark_views()
+    K, size, T, planes = _vision_scene()
+    T2 = T.copy()
+    T2[:3, 3] += [0.6, 0.3, 0.1]
+    im1, im2 = render(K, size, T, planes), render(K, size, T2, planes)
+    sift = [detect_and_describe(im, "sift", 800) for im in (im1, im2)]
+    orb = [detect_and_describe(im, "orb", 800) for im in (im1, im2)]
+    cases = [
+        ("landmarks: epipole consensus", a, b, dict(mutual=True, max_distance=0.6), cv2.NORM_L2),
+        ("landmarks: planar target", a, b, dict(mutual=True, ratio=0.8, ratio_floor=1e-12), cv2.NORM_L2),
+        ("landmarks: association", a, b, dict(mutual=True, ratio=0.9, ratio_both=True, max_distance=0.7), cv2.NORM_L2),
+        ("SIFT cross-check", sift[0].descriptors, sift[1].descriptors, dict(mutual=True), cv2.NORM_L2),
+        ("ORB cross-check (Hamming)", orb[0].descriptors, orb[1].descriptors, dict(mutual=True, metric=cv2.NORM_HAMMING), cv2.NORM_HAMMING),
+    ]
+    rows = []
+    for name, d1, d2, opts, norm in cases:
+        bf = cv2.BFMatcher(norm)
+        ours, bare = _compare(lambda: match_descriptors(d1, d2, **opts), lambda: bf.knnMatch(d1, d2, k=2),
+                              seconds=2.0 if quick else 8.0, rounds=4 if quick else 8)
+        rows.append({"descriptors": name, "sizes": f"{len(d1)} x {len(d2)} x {d1.shape[1]}",
+                     "matches": len(match_descriptors(d1, d2, **opts)), "ours us": 1e6 / ours,
+                     "knnMatch us": 1e6 / bare, "ours/knnMatch": bare / ours, "goal": "<= 1.2"})
+    return rows
+
+
+def bench_render(quick: bool = False) -> list[dict]:
+    import cv2
+
+    from swarm.sensing import render as R
+
+    K, (w, h), T, planes = _vision_scene()
+    R_cw, t_cw = T[:3, :3].T, -T[:3, :3].T @ T[:3, 3]
+    full, windowed = [], []
+    for p in planes:  # the planes the camera sees, with their level-0 homography and image window
+        eu, ev, p0 = R_cw @ p.edge_u, R_cw @ p.edge_v, R_cw @ p.corner + t_cw
+        found = R._plane_window(K, eu, ev, p0, (0.0, 0.0), 0.05, w, h)
+        if found is None:
+            continue
+        (rs, cs), _ = found
+        G = R._plane_homography(K, eu, ev, p0, p.texture.shape)
+        full.append((p.texture, G))
+        windowed.append((p.texture, np.array([[1.0, 0, -cs.start], [0, 1.0, -rs.start], [0, 0, 1]]) @ G, (rs, cs)))
+
+    def bare_full() -> None:
+        img = np.zeros((h, w, 3), np.uint8)
+        for tex, G in full:
+            cv2.warpPerspective(tex, G, (w, h), dst=img, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT)
+
+    def bare_windowed() -> None:
+        img = np.zeros((h, w, 3), np.uint8)
+        for tex, G, (rs, cs) in windowed:
+            sub = img[rs, cs]
+            cv2.warpPerspective(tex, G, (sub.shape[1], sub.shape[0]), dst=sub, flags=cv2.INTER_LINEAR,
+                                borderMode=cv2.BORDER_TRANSPARENT)
+
+    ours, a, b = _compare(lambda: R.render(K, (w, h), T, planes), bare_full, bare_windowed,
+                          seconds=3.0 if quick else 12.0, rounds=4 if quick else 8)
+    return [{"scene": f"vision test scene, {len(planes)} planes, {len(full)} in view, {w}x{h}",
+             "ours ms": 1e3 / ours, "bare full-frame ms": 1e3 / a, "bare windowed ms": 1e3 / b,
+             "ours/full-frame": a / ours, "ours/windowed": b / ours, "goal": "<= 2"}]
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
     "transports": bench_transports,
     "ray_scaling": bench_ray_scaling,
@@ -271,6 +376,8 @@ BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
     "tick_processes": bench_tick_processes,
     "world_sensing": bench_world_sensing,
     "inprocess_vs_mpe": bench_inprocess_vs_mpe,
+    "matcher": bench_matcher,
+    "render": bench_render,
 }
 
 

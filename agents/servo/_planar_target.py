@@ -37,16 +37,17 @@ def match_readings(a: CameraReading, b: CameraReading, ratio: float = 0.8) -> tu
 
 
 def planar_homography(p_goal: np.ndarray, p_cur: np.ndarray, robust: bool = False,
-                      threshold: float = 2.0) -> np.ndarray:
+                      threshold: float = 2.0, rng: np.random.Generator | None = None) -> np.ndarray:
     """H (3, 3) with p_cur ~ H p_goal (centred pixels), scaled so that h22 = 1.
 
-    Least-squares normalised DLT (agents/vision/homography.py) on all matches, or RANSAC first and
-    the DLT on its inliers when ``robust``. ValueError with fewer than 4 matches.
+    Least-squares normalised DLT (agents/vision/homography.py) on all matches, or RANSAC first
+    (its samples drawn from ``rng``; None: a fixed seed) and the DLT on its inliers when
+    ``robust``. ValueError with fewer than 4 matches.
     """
     if len(p_goal) < 4:
         raise ValueError(f"planar_homography: {len(p_goal)} matches, at least 4 needed")
     if robust and len(p_goal) >= 6:
-        _, inl = estimate_homography_robust(p_goal, p_cur, "ransac", threshold, seed=0)
+        _, inl = estimate_homography_robust(p_goal, p_cur, "ransac", threshold, rng=rng)
         if inl.sum() >= 4:
             p_goal, p_cur = p_goal[inl], p_cur[inl]
     H = homography_dlt(p_goal, p_cur)

@@ -226,7 +226,7 @@ class _FovBase(Behaviour):
         self.uv[ig] = np.asarray(cam.uv)[ic]
         if len(ig) < 4:
             return None
-        H = planar_homography(self.goal_p[ig], centred_pixels(np.asarray(cam.uv)[ic], self.K), p.robust)
+        H = planar_homography(self.goal_p[ig], centred_pixels(np.asarray(cam.uv)[ic], self.K), p.robust, rng=self.rng)
         # first-order low-pass of the measured entries (smooth = 1: none), against pixel noise
         self.H = H if self.H is None else self.H + p.smooth * (H - self.H)
         return self.H

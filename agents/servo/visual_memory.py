@@ -66,13 +66,14 @@ from comms.messages import Message
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 
-def key_pose(x_key: np.ndarray, x_cur: np.ndarray, K: np.ndarray, ransac_px: float = 1.0) -> tuple[np.ndarray, np.ndarray] | None:
+def key_pose(x_key: np.ndarray, x_cur: np.ndarray, K: np.ndarray, ransac_px: float = 1.0,
+             rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """(R, unit t) of T_cur_key (t: the key camera's centre in the current camera frame) from >= 8
     pixel matches, or None when the two-view geometry is degenerate (tiny baseline, few inliers)."""
     if len(x_key) < 8:
         return None
     try:
-        F, inl = estimate_fundamental_robust(x_key, x_cur, "ransac", ransac_px, seed=0)
+        F, inl = estimate_fundamental_robust(x_key, x_cur, "ransac", ransac_px, rng=rng)  # (None: a fixed seed)
     except ValueError:
         return None
     if inl.sum() < 8:
@@ -202,7 +203,7 @@ class VisualMemory(Behaviour):
         if p.geometry == "planar":
             pose = planar_key_pose(x_key, x_cur, self.K)
         else:
-            pose = key_pose(x_key, x_cur, self.K, p.ransac_px)
+            pose = key_pose(x_key, x_cur, self.K, p.ransac_px, self.rng)
         eps = derotated_error(x_key, x_cur, self.K, pose[0]) if pose is not None else float("nan")
         return eps, None if pose is None else pose[1]
 

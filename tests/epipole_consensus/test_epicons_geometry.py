@@ -186,3 +186,28 @@ def test_mutual_nearest_is_symmetric_and_thresholded():
     assert sorted(zip(i1, i2)) == sorted(zip(j1, j2))
     assert np.array_equal(i1, np.arange(10, 40)) and np.array_equal(i2, np.arange(30))
     assert mutual_nearest(a[:0], b)[0].size == 0
+
+
+@PROPERTY
+@given(st.lists(st.tuples(pose, pose), min_size=1, max_size=5))
+def test_headings_of_a_batch_are_those_of_each_pair(pairs):
+    """relative_headings of several pairs at once (one robot and its neighbours) gives each pair's
+    relative_heading, whatever else is in the batch."""
+    from agents.multi.epipole_geometry import relative_headings
+
+    rng = np.random.default_rng(3)
+    F, xs, ys = [], [], []
+    for pi, pj in pairs:
+        r, *_ = relative_polar(pi, pj)
+        assume(r > 0.3)
+        xi, xj = shared_view(pi, pj, rng, n=800)
+        assume(len(xi) >= 12)
+        F.append(F_true(pi, pj))
+        xs.append(xi)
+        ys.append(xj)
+    Ks = np.stack([K_CAM] * len(F))
+    batch = relative_headings(np.stack(F), xs, ys, Ks, Ks)
+    for b in range(len(F)):
+        one = relative_heading(F[b], xs[b], ys[b], K_CAM, K_CAM)
+        for key in ("d", "w_slides", "w_oriented", "s"):
+            assert batch[key][b] == pytest.approx(getattr(one, key), abs=1e-12)

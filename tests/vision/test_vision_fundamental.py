@@ -6,6 +6,7 @@ from hypothesis import given
 from agents.vision.camera_geometry import project_points, relative_pose, to_homogeneous
 from agents.vision.fundamental import (
     eight_point,
+    eight_point_many,
     epipolar_residuals,
     epipoles,
     estimate_fundamental_robust,
@@ -101,3 +102,47 @@ def test_degenerate_inputs_raise():
         eight_point(uv1, u2r)
     with pytest.raises(ValueError, match="shape"):
         eight_point(uv1, uv2[:10])
+
+
+@PROPERTY
+@given(seeds)
+def test_eight_point_many_is_the_eight_point_of_each_pair(seed):
+    """The batched normal-equation 8-point agrees with the SVD one, pair by pair, noisy or not,
+    and a pair's result does not depend on the other pairs of the batch."""
+    pairs = [two_views(seed + k, n=30 + 7 * k, noise=0.3 * (k % 2)) for k in range(4)]
+    x1s, x2s = [p[4] for p in pairs], [p[5] for p in pairs]
+    F, ok = eight_point_many(x1s, x2s)
+    assert ok.all()
+    for k in range(4):
+        assert proportional_error(F[k], eight_point(x1s[k], x2s[k])) < 1e-9
+    F2, _ = eight_point_many(x1s[2:3], x2s[2:3])
+    np.testing.assert_array_equal(F2[0], F[2])
+
+
+def test_eight_point_many_flags_degenerate_pairs():
+    _, _, _, _, uv1, uv2 = two_views(5, n=40)
+    line = np.column_stack([np.linspace(10, 600, 20), np.linspace(20, 400, 20)])  # collinear in both images
+    F, ok = eight_point_many([uv1, uv1[:7], line, np.repeat(uv1[:1], 12, axis=0)], [uv2, uv2[:7], line[::-1], uv2[:12]])
+    assert ok.tolist() == [True, False, False, False]
+    assert not F[1:].any()
+
+
+def test_robust_fundamental_is_seeded_by_the_generator_and_leaves_opencv_rng_alone():
+    K, T1, T2, X, uv1, uv2 = two_views(3, n=150, noise=0.3)
+    rng = np.random.default_rng(0)
+    uv2 = uv2.copy()
+    uv2[rng.choice(150, 40, replace=False)] = rng.uniform([0, 0], [640, 480], (40, 2))
+    cv2.setRNGSeed(7)
+    before = cv2.randu(np.zeros(4), 0, 1).copy()
+    cv2.setRNGSeed(7)
+    runs = [estimate_fundamental_robust(uv1, uv2, m, 1.0, rng=np.random.default_rng(11)) for m in ("ransac", "ransac", "lmeds")]
+    assert np.array_equal(cv2.randu(np.zeros(4), 0, 1), before)  # OpenCV's global RNG did not move
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert runs[2][1].sum() > 100
+    # the generator advances: a second call from the same generator draws a new sample stream
+    g = np.random.default_rng(11)
+    estimate_fundamental_robust(uv1, uv2, "ransac", 1.0, rng=g)
+    assert g.integers(1 << 30) != np.random.default_rng(11).integers(1 << 30)
+    with pytest.raises(ValueError, match="method"):
+        estimate_fundamental_robust(uv1, uv2, "prosac")

@@ -242,3 +242,20 @@ def test_planar_motion_output_derivatives_of_000(seed):
     dh = (H1 - H0) / dt
     assert np.isclose(dh[0, 2], ax * Hm[2, 2] * w, atol=1e-5 * ax)
     assert np.isclose(dh[2, 2], n[2] / d * v - Hm[0, 2] / ax * w, atol=1e-6)
+
+
+def test_robust_homography_is_seeded_by_the_generator_without_global_state():
+    K, T1, T2, n1, d1, X, uv1, uv2 = plane_views(4, n=80, noise=0.3)
+    uv2 = uv2.copy()
+    uv2[:20] += 60.0
+    cv2.setRNGSeed(3)
+    before = cv2.randu(np.zeros(4), 0, 1).copy()
+    cv2.setRNGSeed(3)
+    a = estimate_homography_robust(uv1, uv2, "ransac", 2.0, rng=np.random.default_rng(5))
+    b = estimate_homography_robust(uv1, uv2, "ransac", 2.0, rng=np.random.default_rng(5))
+    assert np.array_equal(cv2.randu(np.zeros(4), 0, 1), before)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not a[1][:20].any() and a[1][20:].all()
+    H, inl = estimate_homography_robust(uv1, uv2, "lmeds", 2.0)
+    assert inl[20:].mean() > 0.9

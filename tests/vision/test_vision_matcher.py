@@ -17,6 +17,7 @@ from agents.vision.features import (
     descriptor_distances,
     detect_and_describe,
     match_descriptors,
+    match_descriptors_many,
     match_features,
 )
 from vision_scenes import pair
@@ -189,3 +190,60 @@ def test_callers_keep_their_gate_and_tie_semantics():
     hi = np.array([[0.5]])
     assert match_pair(lo, hi, 10.0, 0.75)[0].tolist() == []  # 0.4 vs 0.5 in the column: ratio 0.8
     assert match_pair(lo, hi, 10.0, 0.85)[0].tolist() == [1]
+
+
+def cdist_oracle(a, b, *, mutual=True, ratio=None, ratio_floor=0.0, ratio_both=False, max_distance=math.inf):
+    """The float64 brute force on scipy's cdist (the matcher's former implementation), as the
+    docstring defines the tests; ties to the lowest index."""
+    from scipy.spatial.distance import cdist
+
+    C = cdist(np.asarray(a, np.float64), np.asarray(b, np.float64))
+    return oracle(lambda i, j: C[i, j], len(a), len(b), mutual=mutual, ratio=ratio, ratio_floor=ratio_floor,
+                  ratio_both=ratio_both, max_distance=max_distance)
+
+
+near_ties = st.tuples(st.integers(1, 40), st.integers(1, 40), st.sampled_from([2, 32, 128]),
+                      st.sampled_from([1e-300, 1e-6, 1.0, 1e3, 1e100]), st.sampled_from([0.0, 1e-15, 1e-9, 1e-6]),
+                      st.integers(0, 2**32 - 1))
+
+
+@MANY
+@given(near_ties, options)
+def test_exact_l2_on_floats_with_near_ties_is_the_float64_brute_force(case, opts):
+    """Random float descriptors at any scale, the second set made of copies of the first moved by
+    ``jitter`` (near-ties well below float32's resolution, exact duplicates, a common offset):
+    the float32 product only proposes candidates, the exact re-check decides, bit for bit."""
+    m1, m2, dim, scale, jitter, seed = case
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((m1, dim)) * scale + 3.0 * scale
+    b = a[rng.integers(0, m1, m2)] * (1.0 + jitter * rng.standard_normal((m2, 1)))
+    b[rng.random(m2) < 0.3] = rng.standard_normal(dim) * scale  # some unrelated rows
+    if m2 > 1:
+        b[-1] = b[0]  # a duplicated row: a tie of any two distances to it
+    opts = dict(opts, max_distance=opts["max_distance"] * scale)
+    assert as_list(match_descriptors(a, b, **opts)) == cdist_oracle(a, b, **opts)
+    if 1e-30 < scale < 1e30:  # within float32's range
+        a32, b32 = a.astype(np.float32), b.astype(np.float32)
+        assert as_list(match_descriptors(a32, b32, **opts)) == cdist_oracle(a32, b32, **opts)
+
+
+@PROPERTY
+@given(st.integers(1, 30), st.lists(st.integers(0, 30), min_size=1, max_size=6), st.integers(0, 2**32 - 1), options)
+def test_matching_against_many_sets_at_once_is_one_call_per_set(m1, sizes, seed, opts):
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, 3, (m1, 4)).astype(np.float32)
+    sets = [rng.integers(0, 3, (n, 4)).astype(np.float32) for n in sizes]
+    for got, d in zip(match_descriptors_many(a, sets, **opts), sets):
+        want = match_descriptors(a, d, **opts)
+        assert as_list(got) == as_list(want)
+
+
+def test_matcher_rejects_non_finite_descriptors_and_keeps_no_state():
+    a = np.ones((3, 4))
+    with pytest.raises(ValueError, match="finite"):
+        match_descriptors(a, np.full((2, 4), np.nan))
+    rng = np.random.default_rng(0)
+    x, y = rng.standard_normal((50, 8)), rng.standard_normal((70, 8))
+    first = as_list(match_descriptors(x, y))
+    match_descriptors(rng.standard_normal((300, 8)), rng.standard_normal((400, 8)))  # a larger call in between
+    assert as_list(match_descriptors(x, y)) == first

@@ -14,7 +14,7 @@ from swarm.sensing.render import (
     render_depth,
     wall_plane,
 )
-from vision_scenes import K_IMG, SIZE, pair, scene
+from vision_scenes import K_IMG, SIZE, pair, scene, target_scene
 
 
 def test_render_is_deterministic_uint8_and_seeded():
@@ -141,3 +141,52 @@ def test_distant_textures_are_prefiltered_not_aliased():
     near = render(K, (640, 480), T, [_checker_wall(1.0, texels=256)])[200:280, 280:360].astype(float)  # 0.13 texels/px
     # the texture itself, bilinear: 127.5 (1 + t(x) t(y)) with t a triangle wave, std 127.5 / 3
     assert abs(near.std() - 42.5) < 3 and near.min() <= 15 and near.max() >= 240
+
+
+def _whole_frame(monkeypatch):
+    """The renderer processing every plane over the whole frame (no per-plane window, the near
+    test everywhere): the reference that the windows must reproduce byte for byte."""
+    from swarm.sensing import render as R
+
+    monkeypatch.setattr(R, "_plane_window", lambda K, eu, ev, p0, pad, near, w, h: ((slice(0, h), slice(0, w)), False))
+
+
+def test_plane_windows_give_the_bytes_of_the_whole_frame(monkeypatch):
+    """Random views of the vision scenes, some with planes behind or around the camera, inside the
+    box, at a wall: the windowed renderer gives the bytes (image and depth) of the whole-frame one."""
+    rng = np.random.default_rng(4)
+    views = [look_at(rng.uniform([-4, -6, 0.2], [4, 2, 4]), rng.uniform([-3, 0, 0], [3, 6, 2])) for _ in range(10)]
+    views += [look_at(np.array([1.0, 1.5, 0.4]), np.array([1.0, 4.0, 0.4])),   # inside the box
+              look_at(np.array([0.0, 3.9, 1.0]), np.array([0.0, 5.0, 1.0])),   # 10 cm from the wall
+              look_at(np.array([0.0, -2.0, 0.3]), np.array([0.0, 5.0, 0.05]))]  # grazing the floor
+    scenes = [scene(), target_scene(), [floor_plane(seed=3), disc_marker((0.5, 0.5), 0.3, (0, 0, 230))]]
+    windowed = [(render(K_IMG, SIZE, T, sc, noise_sigma=1.0, seed=2), render_depth(K_IMG, SIZE, T, sc))
+                for T in views for sc in scenes]
+    with monkeypatch.context() as m:
+        _whole_frame(m)
+        whole = [(render(K_IMG, SIZE, T, sc, noise_sigma=1.0, seed=2), render_depth(K_IMG, SIZE, T, sc))
+                 for T in views for sc in scenes]
+    for (a, za), (b, zb) in zip(windowed, whole):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(za, zb)
+
+
+def test_mip_levels_are_those_of_every_pixel_compared_with_every_bound():
+    from swarm.sensing.render import _mip_levels
+
+    rng = np.random.default_rng(0)
+    uu, vv = np.meshgrid(np.arange(640.0), np.arange(480.0))
+    for _ in range(200):
+        G = rng.normal(size=(3, 3)) * [[300, 300, 2e4], [300, 300, 2e4], [1e-3, 1e-3, 1]]
+        r0, c0 = rng.integers(0, 400), rng.integers(0, 600)
+        win = (slice(r0, r0 + rng.integers(1, 80)), slice(c0, c0 + rng.integers(1, 40)))
+        found = _mip_levels(G, uu[win], vv[win], 8)
+        if found is None:
+            continue
+        lev, present = found
+        Gi = np.linalg.inv(G)
+        wz = np.abs(Gi[2, 0] * uu[win] + Gi[2, 1] * vv[win] + Gi[2, 2])
+        bounds = np.abs(1.0 / np.linalg.det(G)) / 4.0 ** (np.arange(7) + 0.5)
+        want = np.searchsorted(-bounds, -(wz * wz * wz), side="right")  # the former per-pixel rule
+        np.testing.assert_array_equal(np.broadcast_to(lev, want.shape), want)
+        assert set(np.unique(want)) <= set(present)
