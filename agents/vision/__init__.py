@@ -37,10 +37,11 @@ from agents.vision.features import (
     detect_line_segments,
     harris_corners,
     match_descriptors,
+    match_descriptors_many,
     match_features,
     matched_points,
 )
-from agents.vision.fundamental import eight_point, epipoles, estimate_fundamental_robust, fundamental_from_pose
+from agents.vision.fundamental import eight_point, eight_point_many, epipoles, estimate_fundamental_robust, fundamental_from_pose
 from agents.vision.homography import (
     decompose_homography,
     estimate_homography_robust,
@@ -73,6 +74,7 @@ __all__ = [
     "detect_target",
     "distance_and_deviation",
     "eight_point",
+    "eight_point_many",
     "epipoles",
     "essential_from_pose",
     "estimate_fundamental_robust",
@@ -90,6 +92,7 @@ __all__ = [
     "locate_stereo_target",
     "look_at",
     "match_descriptors",
+    "match_descriptors_many",
     "match_features",
     "matched_points",
     "planar_motion_from_homography",
