@@ -11,9 +11,13 @@ Source: 000_591438af36df7527.txt, slide "Features": Harris corner extractor, lin
 * Matching: one matcher, :func:`match_descriptors`, for every descriptor array of the project
   (synthetic landmark descriptors as well as OpenCV's): nearest neighbours with an optional
   mutual (cross) check, Lowe's ratio test on one or both sides and an absolute distance gate.
-  :func:`match_features` is its front for :class:`Features` ("crosscheck" or "ratio"). Each match
-  carries its descriptor distance (L2 for SIFT and synthetic descriptors, Hamming for binary
-  ones), the "link error" used by the data-association methods.
+  :func:`match_features` is its front for :class:`Features` ("crosscheck" or "ratio"), and
+  :func:`match_descriptors_many` matches one set against several at once (a robot and its
+  neighbours). Each match carries its descriptor distance (L2 for SIFT and synthetic
+  descriptors, Hamming for binary ones), the "link error" used by the data-association methods.
+  Exact L2 runs at about the speed of ``cv2.BFMatcher.knnMatch`` (``swarm bench matcher``): one
+  float32 matrix product proposes the candidates, float64 re-checks decide, so the matches and
+  distances are those of the float64 brute force (scipy's cdist), ties included.
 """
 
 from __future__ import annotations
@@ -372,8 +376,8 @@ def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: f
         _product(A, BT[b], sq[b])
         sq[b, :, e - s :] = np.inf
     if B == 1:
-        rows, rb_max, eps_r = np.arange(m1), None, k * (ra + rb.max()) ** 2
-        near = _Nearest(sq[0], eps_r, unit, second, None, lambda r, c: _squared(aT, bT, r, c))
+        rows = np.arange(m1)
+        near = _Nearest(sq[0], k * (ra + rb.max()) ** 2, unit, second, None, lambda r, c: _squared(aT, bT, r, c))
     else:
         block = np.repeat(np.arange(B), m1)
         rows = np.tile(np.arange(m1), B)
@@ -382,7 +386,6 @@ def _exact_matches(d1: np.ndarray, d2s: list[np.ndarray], mutual: bool, ratio: f
                         lambda r, c: _squared(aT, bT, rows[r], c + starts[block[r]]))
     # the rows that can pass: within the gate on their float32 bound, and mutual nearest neighbours
     keep = near.low <= (max_distance * scale) ** 2 if np.isfinite(max_distance) else np.ones(len(rows), bool)
-    back = None
     if mutual or (second and ratio_both):
         # the matched columns of every d2: the nearest row of d1 to each (and its second
         # distance), on the transposed squares (rows are faster to scan than columns)

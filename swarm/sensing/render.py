@@ -6,7 +6,10 @@ world -> camera, i.e. inv(T_world_camera)), and a per-pixel depth z = (n . p0) /
 (n the plane normal and p0 a plane point in camera coordinates) gives a z-buffer and discards what
 lies behind the camera. Textures are prefiltered: each pixel samples the mip level (box-filtered
 pyramid) of its footprint, so distant or oblique planes do not alias. Optional Gaussian blur and
-pixel noise; deterministic for a seed.
+pixel noise; deterministic for a seed. Each plane is processed only in the image window of its
+outline (clipped at the near plane, widened by a texel of its coarsest level), which gives the
+bytes of processing the whole frame (tests/vision/test_vision_render.py) at about 1.3-1.5x the
+time of bare cv2.warpPerspective calls of the same planes (``swarm bench render``).
 
 ``render_panorama`` is the omnidirectional camera (a cylindrical projection, column = azimuth):
 see the section "omnidirectional (panoramic) camera" below for its frame and sign conventions.
