@@ -1,10 +1,11 @@
-"""Fingerprints of shipped scenarios' trajectories: the sha256 of each run log's state arrays
-after a few dozen steps, per scenario, for one or more source trees (a change that should not
-change results shows the same hashes; one that does shows which scenarios moved).
+"""Fingerprints of shipped scenarios' trajectories for several source trees in one command: the
+sha256 of each run log's state (and action) arrays after a few dozen steps, per scenario, with
+"same" / "CHANGED" between the trees (a change that should not change results shows the same
+hashes; one that does shows which scenarios moved).
 
     git worktree add /tmp/base <commit>
-    python benchmarks/hash_runs.py /tmp/base . --steps 40            # every shipped scenario
-    python benchmarks/hash_runs.py . --steps 40 --only epipole_consensus ibvs
+    python benchmarks/hash_trees.py /tmp/base . --steps 40            # every shipped scenario
+    python benchmarks/hash_trees.py . --steps 40 --only epipole_consensus ibvs
 
 Each tree runs in its own fresh process with the tree first on PYTHONPATH (checked: the child
 reports the tree it imported). A run is the scenario as shipped (its seed, executor inprocess),
@@ -84,7 +85,7 @@ def main() -> None:
                               "--only", *names, "--", t], capture_output=True, text=True, cwd=t, env=env)
         measured = [ln for ln in out.stderr.splitlines() if ln.startswith("measuring ")]
         if measured != [f"measuring {t}"]:
-            sys.exit(f"hash_runs: the run for {t} imported {measured or 'nothing it reported'}:\n{out.stderr[-2000:]}")
+            sys.exit(f"hash_trees: the run for {t} imported {measured or 'nothing it reported'}:\n{out.stderr[-2000:]}")
         for line in out.stdout.splitlines():
             row = json.loads(line)
             table[row["scenario"]][t] = row
