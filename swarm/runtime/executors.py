@@ -5,8 +5,9 @@ one :class:`~agents.base.Decision` per agent, or None for an agent that is out o
 ``step`` is ``submit`` then ``collect``: an executor whose agents run elsewhere (processes, Ray)
 hands the observations out in ``submit`` and returns at once, so the tick can do work that does
 not depend on the decisions while the agents think. An
-agent whose behaviour raises (or whose process dies) is reported in ``failures`` with its id and
-traceback; the tick then stops the run or carries on without it, as the scenario says.
+agent whose behaviour raises (or whose process dies, or whose action the tick rejects) is
+reported in ``failures`` with its id and traceback; the tick then stops the run or carries on
+without it, as the scenario says.
 """
 
 from __future__ import annotations
@@ -70,6 +71,11 @@ class Executor:
         if self.active[i]:
             self.active[i] = False
             self.failures.append(AgentFailure(i, self.specs[i].id, error))
+
+    def reject(self, i: int, error: str) -> None:
+        """Take agent i out of the run for a decision the tick cannot use (an invalid action):
+        reported in ``failures`` like an agent that raised."""
+        self._fail(i, error)
 
     def _abort_start(self, what: str) -> None:
         """An agent that cannot even start is a broken scenario: close everything and raise one

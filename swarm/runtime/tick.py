@@ -23,6 +23,7 @@ every executor.
 from __future__ import annotations
 
 import gc
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Protocol
 
@@ -116,6 +117,21 @@ def build_world(sc: Scenario) -> World:
     last = tuple(gr.body.stop_action(gr.count) for gr in groups)
     return World(groups=tuple(groups), states=tuple(states), landmarks=landmarks, planes=tuple(sc.world.planes),
                  last_actions=last)
+
+
+def action_problem(action: Any, body) -> str | None:
+    """What is wrong with an action for ``body`` (one line), or None when the body can take it:
+    ``body.action_dim`` finite numbers, as a flat sequence or array."""
+    want = f"a {body.kind} takes {body.action_dim} finite numbers ({', '.join(body.action_names)})"
+    try:
+        a = np.asarray(action, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return f"returned an action that is not numbers ({type(action).__name__}); {want}"
+    if a.shape != (body.action_dim,):
+        return f"returned an action of shape {np.shape(action)}; {want}"
+    if not all(map(math.isfinite, a.tolist())):
+        return f"returned a non-finite action {np.array2string(a, precision=3, threshold=8)}; {want}"
+    return None
 
 
 def goal_matrix(body, pose: list[float]) -> np.ndarray:
@@ -222,6 +238,7 @@ class Simulation:
         self.executor.submit(obs, inbox)
         graph = self.graph()
         decisions = self.executor.collect()
+        self._reject_invalid_actions(decisions)
         events = self._handle_failures()
         return Pending(self.k, graph, obs, inbox, truths, decisions, events)
 
@@ -268,6 +285,19 @@ class Simulation:
                 out.append(a)
         return out
 
+    def _reject_invalid_actions(self, decisions: list[Decision | None]) -> None:
+        """An action the agent's body cannot take (not numbers, the wrong shape, NaN or inf) is
+        that agent's failure, like a raise in its step: the executor takes it out of the run and
+        ``sim.on_agent_failure`` decides the rest (its decision, outbox included, is dropped)."""
+        for g in self.world.groups:
+            for i in range(g.offset, g.offset + g.count):
+                d = decisions[i]
+                if d is not None:
+                    problem = action_problem(d.action, g.body)
+                    if problem is not None:
+                        self.executor.reject(i, problem)
+                        decisions[i] = None
+
     def _handle_failures(self) -> list[tuple[str, str]]:
         events = []
         for f in self.executor.failures:
@@ -310,8 +340,16 @@ class Simulation:
         return status
 
     def close(self, status: str = "closed") -> None:
+        """Stop the agents, then close every observer (each one even if another raised; the
+        first error is raised after: a run log that could not write its last chunk)."""
         if self.executor is not None:
             self.executor.close()
-        for o in self.observers:
-            o.close(status)
-        self.observers = []
+        observers, self.observers = self.observers, []
+        error = None
+        for o in observers:
+            try:
+                o.close(status)
+            except Exception as e:  # noqa: BLE001 - raised below, after the others closed
+                error = error or e
+        if error is not None:
+            raise error
