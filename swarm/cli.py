@@ -77,7 +77,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm.metrics import METRICS
     from swarm.report import plural, summary_table
-    from swarm.runtime.runlog import RunFolderError, RunLog, claim_run_folder, new_run_folder
+    from swarm.runtime.runlog import RunFolderError, RunLog, RunLogError, claim_run_folder, new_run_folder
     from swarm.runtime.executors import AgentStartError
     from swarm.runtime.tick import AgentFailed, Simulation
 
@@ -129,8 +129,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     except AgentFailed as e:
         print(f"swarm: agent failure: {e}", file=sys.stderr)
         code = 1
+    except RunLogError as e:  # a full disk, a folder gone: the complete chunks stay readable
+        print(f"swarm: error: {e}", file=sys.stderr)
+        code = 1
     except KeyboardInterrupt:
-        print(f"\nswarm: interrupted; the run log so far is in {out}", file=sys.stderr)
+        started = (out / "meta.json").exists()
+        print(f"\nswarm: interrupted; " + (f"the run log so far is in {out}" if started else "the run had not started"),
+              file=sys.stderr)
+        if not started and not args.out and not any(out.iterdir()):
+            out.rmdir()  # the default folder made for a run that never started
         code = 130
     finally:
         if bar is not None:
@@ -151,21 +158,37 @@ def cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
+def _checked_run(path: str, rows: bool):
+    """The run folder at ``path``, checked whole (runlog.check_run_folder): a damaged or missing
+    file is a one-line UserError naming it; ``rows``: at least one complete chunk is needed."""
+    from swarm.runtime.runlog import RunDamaged, check_run_folder
+
+    try:
+        run = check_run_folder(path)
+    except (RunDamaged, FileNotFoundError) as e:
+        raise UserError(str(e)) from None
+    if rows and not len(run.arrays.get("k", ())):
+        raise UserError(f"{path}: the run log has no complete chunk yet")
+    return run
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     from swarm.viz.plots import plot_run
 
     folder = Path(args.run)
-    if not (folder / "meta.json").exists():
-        raise UserError(f"{folder}: not a run folder (no meta.json)")
-    for p in plot_run(folder, Path(args.out) if args.out else None):
+    _checked_run(args.run, rows=True)
+    try:
+        paths = plot_run(folder, Path(args.out) if args.out else None)
+    except OSError as e:
+        raise UserError(f"plots: cannot write {e.filename or args.out or folder / 'plots'} ({e.strerror or e})") from None
+    for p in paths:
         print(p)
     return 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     folder = Path(args.run)
-    if not (folder / "meta.json").exists():
-        raise UserError(f"{folder}: not a run folder (no meta.json)")
+    _checked_run(args.run, rows=args.view)
     try:
         from swarm.viz.replay import replay
     except ImportError as e:
@@ -265,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, UserError) as e:
         print(f"swarm: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before or after a run (a run reports its own Ctrl-C)
+        print("swarm: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
