@@ -5,6 +5,8 @@
   frames of the same sizes with no work). Goal: at least 0.5 of the floor. Also the executor
   alone (one tick's frames sent and answered again and again: the agents' side and the codec,
   without world, sensing, graph or routing), to split the gap between the two.
+- ``processes_startup``: seconds until 12 agents are ready on the processes executor (fresh and
+  again), against spawning each agent. Goal: within 5 s on 2 cores.
 - ``transports``: the lockstep floors of multiprocessing pipes, shared memory + semaphores and
   ZeroMQ ipc sockets at N = 8 and 32, relative to pipes (how the executor's transport was chosen).
 - ``world_sensing``: world step + pinhole sensing + graph for N = 100 and 1000 robots and 200
@@ -94,6 +96,39 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
                      "executor alone/s": alone, "alone/floor": alone / floor,
                      "bytes/agent/tick": f"{up:.0f} up, {down:.0f} down"})
     return rows
+
+
+_STARTUP = """
+import sys, time
+from swarm import config
+from swarm.runtime.processes import Processes
+from swarm.runtime.tick import Simulation
+sc = config.load("heading_consensus", ["agents[0].count=12", "sim.steps=3"])
+specs = Simulation(sc).reset()
+for _ in range(2):
+    ex = Processes(start_method=sys.argv[1])
+    t0 = time.perf_counter()
+    ex.start(specs, sc.seed)
+    print(time.perf_counter() - t0)
+    ex.close()
+"""
+
+
+def bench_processes_startup(quick: bool = False) -> list[dict]:
+    """Seconds until 12 heading_consensus agents are ready on the processes executor, in a fresh
+    process (the template's start and imports included) and again in the same process; against
+    spawning every agent (the former start method; skipped with --quick). Goal: within 5 s."""
+    import subprocess
+    import sys
+
+    def seconds(method: str) -> list[float]:
+        out = subprocess.run([sys.executable, "-c", _STARTUP, method], capture_output=True, text=True, check=True).stdout
+        return [float(x) for x in out.split()]
+
+    first, again = seconds("forkserver")
+    spawn = None if quick else seconds("spawn")[0]
+    return [{"N": 12, "start-up s": first, "again s": again, "spawn s": spawn if spawn is not None else "(--quick)",
+             "spawn/start-up": spawn / first if spawn is not None else "", "goal": "<= 5 s"}]
 
 
 def bench_transports(quick: bool = False) -> list[dict]:
@@ -269,6 +304,7 @@ BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
     "ray_scaling": bench_ray_scaling,
     "env_vs_mpe": bench_env_vs_mpe,
     "tick_processes": bench_tick_processes,
+    "processes_startup": bench_processes_startup,
     "world_sensing": bench_world_sensing,
     "inprocess_vs_mpe": bench_inprocess_vs_mpe,
 }

@@ -110,8 +110,10 @@ def test_sigkill_keeps_everything_up_to_the_last_flush(tmp_path):
 
 
 def _children(pid: int) -> list[int]:
+    """Every descendant of pid (the agents are the forkserver's children, not the coordinator's)."""
     out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-    return [int(x) for x in out.split()]
+    kids = [int(x) for x in out.split()]
+    return kids + [g for k in kids for g in _children(k)]
 
 
 def test_ctrl_c_leaves_no_process_behind_and_a_readable_log(tmp_path):
