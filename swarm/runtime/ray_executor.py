@@ -13,13 +13,19 @@ itself listens on more than loopback: to keep a local run to this machine, run i
 loopback-only network namespace (``unshare -n sh -c 'ip link set lo up; swarm run ...'``), as
 the tests do.
 
-An actor that dies is reported by the ids of the agents it held, as on ``processes``.
+An address is checked before Ray is asked to join it: ``HOST:PORT`` (or ``ray://HOST:PORT``) that
+nothing answers within a few seconds is one :class:`ClusterUnreachable` line (Ray itself would
+retry for minutes), as is a cluster Ray cannot join.
+
+An actor that dies is reported by the ids of the agents it held, as on ``processes``; one that
+does not answer within ``timeout`` seconds (stopped, hung) fails its agents too and is killed.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import socket
 import traceback
 
 import numpy as np
@@ -28,7 +34,7 @@ from agents.base import AgentSpec, Decision
 from agents.observations import Observation
 from comms.messages import Message, decode, encode
 from swarm.runtime import frames
-from swarm.runtime.executors import RemoteExecutor, agent_rng
+from swarm.runtime.executors import AgentStartError, RemoteExecutor, agent_rng
 
 
 class AgentGroupWorker:
@@ -80,6 +86,50 @@ def ray_available() -> bool:
     return True
 
 
+class ClusterUnreachable(AgentStartError):
+    """``--address`` names no Ray cluster this machine can reach: one line, before any retry."""
+
+
+def check_address(address: str, timeout: float = 3.0) -> None:
+    """Raise ClusterUnreachable unless a gRPC server (what Ray's head node runs) answers at
+    ``address`` (``HOST:PORT``, ``ray://HOST:PORT``, ``[IPv6]:PORT``) within ``timeout`` seconds;
+    ``auto`` and ``local`` are left to Ray. A loopback host is probed where Ray will connect (it
+    replaces loopback with this node's address)."""
+    if address in ("auto", "local"):
+        return
+    shown = address if len(address) <= 80 else address[:77] + "..."
+    hostport = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port_text = hostport.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not sep or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ClusterUnreachable(f"--address {shown}: expected HOST:PORT (e.g. 127.0.0.1:6379), or auto")
+    try:
+        from ray._private.services import resolve_ip_for_localhost
+
+        host = resolve_ip_for_localhost(host)
+    except Exception:  # noqa: BLE001 - another Ray: probe the host as given
+        pass
+    try:
+        s = socket.create_connection((host, int(port_text)), timeout=timeout)
+    except OSError as e:
+        reason = f"no answer within {timeout:.0f} s" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+        raise ClusterUnreachable(f"--address {shown}: no Ray cluster there ({reason}); start one with "
+                                 f"`ray start --head --port {port_text}` or check the address") from None
+    try:
+        with s:
+            s.sendall(HTTP2_PREFACE + HTTP2_SETTINGS)
+            head = s.recv(9)
+    except OSError:
+        head = b""
+    if len(head) < 9 or head[3] != 4:  # a gRPC server's first frame is its SETTINGS (type 4)
+        raise ClusterUnreachable(f"--address {shown}: something answers there, but not a Ray cluster (no gRPC); "
+                                 "check the address and port")
+
+
+HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"
+HTTP2_SETTINGS = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"  # an empty SETTINGS frame
+
+
 class RayExecutor(RemoteExecutor):
     """Agents grouped into Ray actors; see the module docstring."""
 
@@ -103,7 +153,13 @@ class RayExecutor(RemoteExecutor):
 
         if not ray.is_initialized():
             if self.address:
-                ray.init(address=self.address, log_to_driver=False, configure_logging=False)
+                check_address(self.address)
+                try:
+                    ray.init(address=self.address, log_to_driver=False, configure_logging=False)
+                except Exception as e:  # noqa: BLE001 - Ray's many ways of not joining: one line
+                    msg = " ".join(str(e).split())[:200]
+                    raise ClusterUnreachable(f"--address {self.address[:80]}: Ray cannot join the cluster there "
+                                             f"({type(e).__name__}: {msg})") from None
             else:
                 ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
                          configure_logging=False, _node_ip_address="127.0.0.1")
@@ -121,7 +177,8 @@ class RayExecutor(RemoteExecutor):
             entries = [(*spec_behaviour_path(specs[i]), encode(specs[i])) for i in chunk]
             self.actors.append(remote.options(name=None).remote(entries, seed))
         self._replies = frames.batch_reply_decoder()  # after spec_behaviour_path imported the behaviours' records
-        readies = self._gather([a.ready.remote() for a in self.actors])
+        # an actor's worker process starts and imports first: the agents' step timeout is not for that
+        readies = self._gather([a.ready.remote() for a in self.actors], timeout=max(self.timeout, 60.0 + 5.0 * n))
         for chunk, r in zip(self.chunks, readies):
             if r is None:
                 continue
@@ -129,17 +186,20 @@ class RayExecutor(RemoteExecutor):
                 self._fail(chunk[int(k)], tb)
         self._abort_start("ray actors failed to start agents")
 
-    def _gather(self, refs: list) -> list[bytes | None]:
-        """ray.get each ref; an actor that died fails every agent it held."""
+    def _gather(self, refs: list, timeout: float | None = None) -> list[bytes | None]:
+        """ray.get each ref (``timeout`` seconds each, the agents' by default); an actor that
+        died or did not answer fails every agent it held."""
         import ray
         from ray.exceptions import GetTimeoutError, RayActorError
 
         out: list[bytes | None] = []
         for chunk, ref in zip(self.chunks, refs):
             try:
-                out.append(ray.get(ref, timeout=self.timeout))
+                out.append(ray.get(ref, timeout=self.timeout if timeout is None else timeout))
             except (RayActorError, GetTimeoutError) as e:
                 what = "timed out" if isinstance(e, GetTimeoutError) else "died"
+                if isinstance(e, GetTimeoutError):  # stopped or hung: it would hold its CPU for the run
+                    self._kill(self.actors[self.chunks.index(chunk)])
                 for i in chunk:
                     self._fail(i, f"ray actor holding {', '.join(self.specs[j].id for j in chunk)} {what}: {type(e).__name__}: {e}")
                 out.append(None)
@@ -169,16 +229,22 @@ class RayExecutor(RemoteExecutor):
                     self._fail(i, r[1])
         return out
 
+    @staticmethod
+    def _kill(actor) -> None:
+        import ray
+
+        try:
+            ray.kill(actor)
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+
     def close(self) -> None:
         try:
             import ray
         except ImportError:
             return
         for a in self.actors:
-            try:
-                ray.kill(a)
-            except Exception:  # noqa: BLE001 - already gone
-                pass
+            self._kill(a)
         self.actors = []
         if self._owns_ray and ray.is_initialized():
             ray.shutdown()

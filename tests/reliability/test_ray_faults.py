@@ -1,0 +1,56 @@
+"""Ray faults, on a local Ray kept to loopback in a network namespace of its own (as
+tests/ray_executor does): an actor killed, an actor stopped, a wrong-shape action, the
+coordinator killed; the address probe against a live cluster and a silent port."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+TESTS = HERE.parent
+
+
+def _can_unshare() -> bool:
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return False
+    return subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
+
+
+def run_checks(part: str) -> dict:
+    pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
+    if not _can_unshare():
+        pytest.skip("needs `unshare -n` and `ip` to keep Ray on loopback")
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), str(HERE), env.get("PYTHONPATH", "")])
+    cmd = f"ip link set lo up && exec {sys.executable} {HERE / 'ray_fault_checks.py'} {part}"
+    r = subprocess.run(["unshare", "-n", "sh", "-c", cmd], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_a_killed_or_stopped_actor_and_a_wrong_shape_action_are_agent_failures():
+    a = run_checks("actors")
+    assert a["status"] == "completed" and a["rows"] == 11
+    failed = a["failed"]
+    assert sorted(failed) == ["robot_1", "robot_2", "robot_3"]
+    assert failed["robot_1"][0] == 3 and "died" in failed["robot_1"][1]  # SIGKILL
+    assert failed["robot_2"][0] == 3 and "timed out" in failed["robot_2"][1]  # SIGSTOP: its timeout
+    assert failed["robot_3"][0] == 2 and "returned an action of shape (3,)" in failed["robot_3"][1]
+    assert a["moved_after_step_3"] == [True, False, False, False]  # robot_0 alone drove on
+    assert a["left"] == []  # the stopped actor, the killed one and Ray's own processes are gone
+    assert a["probe"]["live"] == "" and "not a Ray cluster" in a["probe"]["silent"]
+
+
+def test_sigkill_of_a_ray_coordinator_keeps_the_log_and_ends_its_local_ray():
+    b = run_checks("coordinator")
+    assert "error" not in b, b
+    assert b["procs"] >= 3 and b["left"] == []  # all but Ray's two agents end within 15 s
+    assert b["ray_agents_lingering"] <= 2
+    assert b["rows"] >= 10 and b["rows"] % 5 == 0 and b["damaged"] == []
