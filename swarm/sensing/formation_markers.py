@@ -31,8 +31,8 @@ import msgspec
 import numpy as np
 
 from agents.markers import MARKER_PALETTE, tag_code
-from agents.spec import MarkerCameraSpec
 from agents.observations import CameraReading
+from agents.spec import MarkerCameraSpec
 from swarm.sensing.pinhole import project, visible
 from swarm.sensing.sensors import Pinhole, PinholeParams
 from swarm.world.so3 import make_T, rot_z
@@ -99,7 +99,9 @@ class FormationMarkers(Pinhole):
         for i in range(len(T_cam)):
             image = None
             if p.render:
-                image = self._render(T_cam[i], world, T_robot, int(rng.integers(2**31)))
+                markers = np.column_stack([centre, tip])
+                image = self.images.pinhole(int(agents[i]), [self.name], K, size, T_cam[i], world, p.image_noise, p.blur,
+                                            int(rng.integers(2**31)), markers=markers, marker_radius=p.body_radius)
             m = np.flatnonzero(mask[i])
             u = uv[i, m]
             if p.noise_px > 0:
@@ -112,18 +114,3 @@ class FormationMarkers(Pinhole):
             reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
             out.append((reading, {"ids": ids[m], "role": role[m], "depth": z[i, m], "T_world_camera": T_cam[i]}))
         return out
-
-    def _render(self, T_world_camera: np.ndarray, world: Any, T_robot: np.ndarray, seed: int) -> np.ndarray:
-        """The image: the world's planes plus, per robot j, a body disc and a nose dot in colour j."""
-        from swarm.sensing import render as R
-        from swarm.sensing.scene import parse_planes, _static
-
-        p = self.p
-        planes = list(_static(parse_planes(list(world.planes))))
-        centre, tip = marker_points(T_robot, p.nose, p.marker_height)
-        for j in range(len(T_robot)):
-            col = MARKER_PALETTE[j % len(MARKER_PALETTE)]
-            planes.append(R.disc_marker(centre[j, :2], p.body_radius, col, height=centre[j, 2] + 0.01))
-            planes.append(R.disc_marker(tip[j, :2], 0.4 * p.body_radius, col, height=tip[j, 2] + 0.02))
-        return R.render(p.K(), (p.width, p.height), T_world_camera, planes,
-                        noise_sigma=p.image_noise, blur_sigma=p.blur, seed=seed)

@@ -7,16 +7,30 @@ from typing import Any
 import numpy as np
 
 from agents.observations import Observation
+from swarm.sensing.images import Images, RenderJob
 from swarm.sensing.sensors import Sensor
 from swarm.world.state import World
 
 
 class Sensing:
-    """The sensors of every group, in scenario order; ``sensors[g]`` maps name -> Sensor."""
+    """The sensors of every group, in scenario order; ``sensors[g]`` maps name -> Sensor.
 
-    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool]) -> None:
+    ``deferred``: images are rendered where each agent runs (swarm.sensing.images): readings come
+    without them, and :meth:`jobs` gives, after each ``observe``, what each agent renders.
+    """
+
+    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False) -> None:
         self.sensors = sensors
         self.oracle = oracle
+        self.images = Images(deferred)
+        for group in sensors:
+            for sensor in group.values():
+                sensor.images = self.images
+
+    def jobs(self, n: int) -> list[list[RenderJob]]:
+        """The render jobs of the last ``observe``, one list per agent (empty when not deferred)."""
+        taken = self.images.take()
+        return [taken.get(i, []) for i in range(n)]
 
     def observe(self, world: World, rng: np.random.Generator) -> tuple[list[Observation], list[dict[str, Any]]]:
         """Observations (what behaviours get) and truths (what the framework keeps), per agent."""

@@ -111,19 +111,36 @@ def _static(specs: list[PlaneSpec]) -> list:
     return out
 
 
+def moving_groups(specs: list[PlaneSpec]) -> list[str]:
+    """The agent groups whose poses the scene's moving planes follow."""
+    return [s.group for s in specs if isinstance(s, (RobotDiscs, CarriedTarget))]
+
+
+def group_poses(world: Any, groups: list[str]) -> dict[str, np.ndarray]:
+    """``T_world_body`` (n, 4, 4) of the robots of each named group."""
+    by_name = {g.name: (g, x) for g, x in zip(world.groups, world.states)}
+    out = {}
+    for name in groups:
+        if name not in by_name:
+            raise ValueError(f"world.planes: no agent group {name!r} to carry a marker")
+        g, x = by_name[name]
+        out[name] = g.body.pose(x)
+    return out
+
+
 def _moving(specs: list[PlaneSpec], world: Any) -> list:
+    return moving_planes(specs, group_poses(world, moving_groups(specs)))
+
+
+def moving_planes(specs: list[PlaneSpec], poses: dict[str, np.ndarray]) -> list:
+    """The planes that move with robots (discs on top, carried targets), at the groups' poses."""
     from swarm.sensing import render as R
 
     out: list = []
-    by_name = {g.name: (g, x) for g, x in zip(world.groups, world.states)}
     for s in specs:
         if not isinstance(s, (RobotDiscs, CarriedTarget)):
             continue
-        if s.group not in by_name:
-            raise ValueError(f"world.planes: no agent group {s.group!r} to carry a {type(s).__name__}")
-        g, x = by_name[s.group]
-        T = g.body.pose(x)
-        for Tb in T:
+        for Tb in poses[s.group]:
             p, fwd = Tb[:3, 3], Tb[:3, 0]
             if isinstance(s, RobotDiscs):
                 out.append(R.disc_marker(p[:2], s.radius, s.colour, height=p[2] + s.height))
@@ -136,22 +153,19 @@ def _moving(specs: list[PlaneSpec], world: Any) -> list:
 _CACHE: dict[int, tuple[Any, list, list]] = {}
 
 
-def scene_of(world: Any) -> list:
-    """Every textured plane of the world now (static ones cached by the planes tuple)."""
-    key = id(world.planes)
+def static_scene(planes: Any) -> tuple[list[PlaneSpec], list]:
+    """(plane specs, static textured planes) of a world's ``planes``, built once per planes object."""
+    key = id(planes)
     hit = _CACHE.get(key)
-    if hit is None or hit[0] is not world.planes:
-        specs = parse_planes(list(world.planes))
-        hit = (world.planes, specs, _static(specs))
+    if hit is None or hit[0] is not planes:
+        specs = parse_planes(list(planes))
+        hit = (planes, specs, _static(specs))
         _CACHE.clear()
         _CACHE[key] = hit
-    _, specs, static = hit
+    return hit[1], hit[2]
+
+
+def scene_of(world: Any) -> list:
+    """Every textured plane of the world now (static ones cached by the planes tuple)."""
+    specs, static = static_scene(world.planes)
     return static + _moving(specs, world)
-
-
-def render_camera(params: Any, T_world_camera: np.ndarray, world: Any, seed: int) -> np.ndarray:
-    """The uint8 BGR image a pinhole with ``params`` sees from ``T_world_camera``."""
-    from swarm.sensing.render import render
-
-    return render(params.K(), (params.width, params.height), T_world_camera, scene_of(world),
-                  noise_sigma=params.image_noise, blur_sigma=params.blur, seed=seed)

@@ -21,6 +21,7 @@ import numpy as np
 
 from agents.observations import BearingReading, CameraReading, CompassReading, ImuReading, OdometryReading, StereoReading
 from agents.spec import (BearingSpec, CameraSpec, CompassSpec, ImuSpec, OdometrySpec, SensorSpec, StereoSpec, fov)
+from swarm.sensing.images import INLINE, Images
 from swarm.sensing.pinhole import intrinsics, mount_transform, project, visible
 from swarm.world.so3 import rpy_to_R, wrap
 
@@ -54,6 +55,9 @@ class Sensor:
         super().__init_subclass__(**kw)
         if cls.kind:
             SENSORS[cls.kind] = cls
+
+    name: str = ""                  # the sensor's name in the agent's readings (make_sensor sets it)
+    images: Images = INLINE         # where its images are made (Sensing sets it: now, or in the agent)
 
     def __init__(self, params: msgspec.Struct) -> None:
         self.p = params
@@ -128,11 +132,14 @@ def _targets(p: PinholeParams, world: Any) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents: np.ndarray,
-                rng: np.random.Generator) -> list[tuple[CameraReading, dict[str, Any]]]:
+                rng: np.random.Generator, images: Images = INLINE, path: tuple[str, ...] = ("camera",)
+                ) -> list[tuple[CameraReading, dict[str, Any]]]:
     """Project the targets into n cameras, cull, add noise; one (reading, truth) per camera.
 
     With ``render: true`` the reading also carries the rendered uint8 BGR image of the scene
-    (swarm/sensing/scene.py), for OpenCV pipelines, every ``render_every`` ticks (None between).
+    (swarm/sensing/scene.py), for OpenCV pipelines, every ``render_every`` ticks (None between),
+    made by ``images`` (now, or where the agent runs: swarm.sensing.images) for the reading at
+    ``path`` of each agent's readings.
     """
     pts, desc, ids = _targets(p, world)
     K = p.K()
@@ -169,9 +176,8 @@ def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents
     for i, (u, d, depth, seen) in enumerate(per):
         image = None
         if p.render and world.k % p.render_every == 0:
-            from swarm.sensing.scene import render_camera
-
-            image = render_camera(p, T_world_camera[i], world, int(rng.integers(2**31)))
+            image = images.pinhole(int(agents[i]), list(path), K, size, T_world_camera[i], world, p.image_noise, p.blur,
+                                   int(rng.integers(2**31)))
         reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
         out.append((reading, {"ids": seen, "depth": depth, "T_world_camera": T_world_camera[i]}))
     return out
@@ -191,7 +197,7 @@ class Pinhole(Sensor):
         return CameraSpec(**self.p.camera_fields(self.T_body_camera))
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
-        return camera_view(self.p, T_world_body @ self.T_body_camera, world, agents, rng)
+        return camera_view(self.p, T_world_body @ self.T_body_camera, world, agents, rng, self.images, (self.name,))
 
 
 class StereoParams(PinholeParams, forbid_unknown_fields=True):
@@ -223,8 +229,8 @@ class Stereo(Sensor):
                           baseline=p.baseline, T_body_rig=self.T_body_rig, render=p.render)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
-        left = camera_view(self.p, T_world_body @ self.T_body_left, world, agents, rng)
-        right = camera_view(self.p, T_world_body @ self.T_body_right, world, agents, rng)
+        left = camera_view(self.p, T_world_body @ self.T_body_left, world, agents, rng, self.images, (self.name, "left"))
+        right = camera_view(self.p, T_world_body @ self.T_body_right, world, agents, rng, self.images, (self.name, "right"))
         return [(StereoReading(left=l, right=r, baseline=self.p.baseline), {"left": tl, "right": tr})
                 for (l, tl), (r, tr) in zip(left, right)]
 
@@ -290,20 +296,17 @@ class Bearing(Sensor):
                 d = (d + rng.normal(0.0, self.p.desc_noise, d.shape)).astype(np.float32)
             image = None
             if self.p.render and world.k % self.p.render_every == 0:
-                image = self._panorama(T_world_body[i], world, int(rng.integers(2**31)))
+                image = self._panorama(int(agents[i]), T_world_body[i], world, int(rng.integers(2**31)))
             out.append((BearingReading(bearings=b, desc=d, image=image), {"ids": lm.ids[m]}))
         return out
 
-    def _panorama(self, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray:
-        from swarm.sensing.render import render_panorama
-        from swarm.sensing.scene import scene_of
-
+    def _panorama(self, agent: int, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray | None:
         if not len(world.planes):
             raise ValueError("sensors.bearing.render: true needs textured planes in world.planes (walls, boxes...)")
         T = T_world_body.copy()
         T[:3, 3] += T[:3, 2] * self.p.mount_height
-        return render_panorama((self.p.width, self.p.height), T, scene_of(world),
-                               noise_sigma=self.p.image_noise, blur_sigma=self.p.blur, seed=seed)
+        return self.images.panorama(agent, [self.name], (self.p.width, self.p.height), T, world, self.p.image_noise,
+                                    self.p.blur, seed)
 
 
 class Compass(Sensor):
@@ -388,4 +391,6 @@ def make_sensor(name: str, params: dict) -> Sensor:
     if kind not in SENSORS:
         raise ValueError(f"unknown sensor kind {kind!r}; known: {sorted(SENSORS)}")
     cls = SENSORS[kind]
-    return cls(msgspec.convert({**params, "kind": kind}, cls.Params))
+    sensor = cls(msgspec.convert({**params, "kind": kind}, cls.Params))
+    sensor.name = name
+    return sensor

@@ -1,0 +1,143 @@
+"""Where a sensor's images are made: in the coordinator now, or where the agent runs.
+
+Rendering is the heavy part of sensing (tens of ms per view). On the parallel executors a
+reading's image is not rendered in the coordinator: the sensor records a :class:`RenderJob`
+(the camera's pose and intrinsics, the image noise seed drawn where it always was, the poses of
+the robots whose markers the scene shows) and the agent's process renders it before its behaviour
+steps, from the static scene it built once from ``world.planes`` (:class:`SceneRenderer`). The
+inputs are the same, so the image is the same, byte for byte, and N cameras render in parallel.
+
+A sensor asks its :class:`Images` for each image: ``pinhole`` and ``panorama`` return the image
+(rendered now) or None (a job recorded for the agent, filled in before its step by
+:func:`complete`). Goal views are always rendered now.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from comms.messages import Record
+
+
+class RenderJob(Record):
+    """One image for the agent to render: it goes to ``readings[path[0]]`` (``path[1]``: the eye
+    of a stereo reading). ``projection`` pinhole (``K``) or panorama; ``noise``/``blur`` as the
+    sensor's ``image_noise``/``blur``; ``seed`` the image's noise seed; ``poses`` the robots
+    (group -> T_world_body (n, 4, 4)) whose moving planes the scene holds; ``markers`` formation
+    markers to paint (rows x, y, z of the body disc, x, y, z of the nose dot), ``marker_radius``."""
+
+    path: list[str]
+    projection: str
+    size: tuple[int, int]
+    T_world_camera: np.ndarray
+    K: np.ndarray | None = None
+    noise: float = 0.0
+    blur: float = 0.0
+    seed: int = 0
+    poses: dict[str, np.ndarray] = {}
+    markers: np.ndarray | None = None
+    marker_radius: float = 0.0
+
+
+def marker_planes(markers: np.ndarray | None, radius: float) -> list:
+    """Robot j's body disc and nose dot in MARKER_PALETTE[j] (agents.markers), rows of ``markers``."""
+    from agents.markers import MARKER_PALETTE
+    from swarm.sensing import render as R
+
+    out = []
+    for j, row in enumerate(np.zeros((0, 6)) if markers is None else np.asarray(markers, float)):
+        col = MARKER_PALETTE[j % len(MARKER_PALETTE)]
+        out.append(R.disc_marker(row[:2], radius, col, height=row[2] + 0.01))
+        out.append(R.disc_marker(row[3:5], 0.4 * radius, col, height=row[5] + 0.02))
+    return out
+
+
+class SceneRenderer:
+    """Renders jobs from the static scene of ``planes`` (world.planes), built once."""
+
+    def __init__(self, planes: list[dict[str, Any]]) -> None:
+        from swarm.sensing.scene import parse_planes, _static
+
+        self.specs = parse_planes(list(planes))
+        self.static = _static(self.specs)
+
+    def render(self, job: RenderJob) -> np.ndarray:
+        from swarm.sensing import render as R
+        from swarm.sensing.scene import moving_planes
+
+        scene = self.static + moving_planes(self.specs, job.poses) + marker_planes(job.markers, job.marker_radius)
+        T = np.asarray(job.T_world_camera, float)
+        if job.projection == "panorama":
+            return R.render_panorama(tuple(job.size), T, scene, noise_sigma=job.noise, blur_sigma=job.blur, seed=job.seed)
+        return R.render(np.asarray(job.K, float), tuple(job.size), T, scene, noise_sigma=job.noise, blur_sigma=job.blur,
+                        seed=job.seed)
+
+
+class Images:
+    """A sensor's image maker: ``deferred`` records jobs per agent (``jobs``) instead of rendering."""
+
+    def __init__(self, deferred: bool = False) -> None:
+        self.deferred = deferred
+        self.jobs: dict[int, list[RenderJob]] = {}
+
+    def take(self) -> dict[int, list[RenderJob]]:
+        """The jobs recorded since the last call, by agent index."""
+        jobs, self.jobs = self.jobs, {}
+        return jobs
+
+    def _job(self, agent: int, job: RenderJob) -> None:
+        self.jobs.setdefault(agent, []).append(job)
+
+    def pinhole(self, agent: int, path: list[str], K: np.ndarray, size: tuple[int, int], T_world_camera: np.ndarray,
+                world: Any, noise: float, blur: float, seed: int, markers: np.ndarray | None = None,
+                marker_radius: float = 0.0) -> np.ndarray | None:
+        """A pinhole view of the world's scene (plus ``markers``), or None with a job for the agent."""
+        from swarm.sensing import render as R
+        from swarm.sensing.scene import group_poses, moving_groups, moving_planes, static_scene
+
+        specs, static = static_scene(world.planes)
+        poses = group_poses(world, moving_groups(specs))
+        if self.deferred and agent >= 0:
+            self._job(agent, RenderJob(path=path, projection="pinhole", size=size, T_world_camera=T_world_camera, K=K,
+                                       noise=noise, blur=blur, seed=seed, poses=poses, markers=markers,
+                                       marker_radius=marker_radius))
+            return None
+        scene = static + moving_planes(specs, poses) + marker_planes(markers, marker_radius)
+        return R.render(K, size, T_world_camera, scene, noise_sigma=noise, blur_sigma=blur, seed=seed)
+
+    def panorama(self, agent: int, path: list[str], size: tuple[int, int], T_world_camera: np.ndarray, world: Any,
+                 noise: float, blur: float, seed: int) -> np.ndarray | None:
+        """A cylindrical panorama of the world's scene, or None with a job for the agent."""
+        from swarm.sensing import render as R
+        from swarm.sensing.scene import group_poses, moving_groups, moving_planes, static_scene
+
+        specs, static = static_scene(world.planes)
+        poses = group_poses(world, moving_groups(specs))
+        if self.deferred and agent >= 0:
+            self._job(agent, RenderJob(path=path, projection="panorama", size=size, T_world_camera=T_world_camera,
+                                       noise=noise, blur=blur, seed=seed, poses=poses))
+            return None
+        scene = static + moving_planes(specs, poses)
+        return R.render_panorama(size, T_world_camera, scene, noise_sigma=noise, blur_sigma=blur, seed=seed)
+
+
+INLINE = Images(deferred=False)
+
+
+def complete(readings: dict[str, Any], jobs: list[RenderJob], renderer: SceneRenderer) -> dict[str, Any]:
+    """The readings with the jobs' images in place (in the agent's process, before its step)."""
+    if not jobs:
+        return readings
+    out = dict(readings)
+    for job in jobs:
+        img = renderer.render(job)
+        name = job.path[0]
+        if len(job.path) == 1:
+            out[name] = msgspec.structs.replace(out[name], image=img)
+        else:
+            eye = job.path[1]
+            out[name] = msgspec.structs.replace(out[name], **{eye: msgspec.structs.replace(getattr(out[name], eye), image=img)})
+    return out
