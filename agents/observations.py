@@ -23,7 +23,9 @@ class CameraReading(Record):
     Features come in raster order (image row, then column), never in landmark order: which
     feature is which landmark must be found by matching descriptors.
     ``K`` is the camera's intrinsic matrix (3, 3) and ``size`` its (width, height); a calibrated
-    behaviour may use them, an uncalibrated one must not.
+    behaviour may use them, an uncalibrated one must not. ``stamp`` is the time (s) the frame was
+    taken: a camera with a frame rate (``rate_hz``) below the control rate hands the same frame
+    to the steps between its frames, so ``obs.t - stamp`` is how old it is.
     """
 
     uv: np.ndarray
@@ -31,6 +33,7 @@ class CameraReading(Record):
     K: np.ndarray
     size: tuple[int, int]
     image: np.ndarray | None = None
+    stamp: float = 0.0
 
 
 class BearingReading(Record):
@@ -46,6 +49,7 @@ class BearingReading(Record):
     bearings: np.ndarray
     desc: np.ndarray
     image: np.ndarray | None = None
+    stamp: float = 0.0  # the time (s) the frame was taken (see CameraReading.stamp)
 
 
 class StereoReading(Record):

@@ -73,6 +73,7 @@ class Sim(Strict):
     on_agent_failure: Literal["stop", "continue"] = "stop"
     agent_timeout: Positive = 120.0
     agents_per_actor: NonNegInt = 0
+    render_in: Literal["agents", "coordinator"] = "agents"  # parallel executors: where images are rendered
 
 
 class WorldCfg(Strict):

@@ -31,6 +31,24 @@ class MetricContext:
     scratch: dict[str, Any]
     active: np.ndarray
 
+    def infos(self, layer: str) -> list[dict[str, Any] | None]:
+        """Per agent, the ``Decision.info`` of behaviour ``layer`` (None for an agent that does
+        not run it or has no decision): the info itself for an agent that runs it alone, its
+        ``<layer>.`` keys (unprefixed) when it runs it as a layer of a composition."""
+        out: list[dict[str, Any] | None] = []
+        for g in self.scenario.agents:
+            alone, runs = g.behaviour == layer, g.runs(layer)
+            for _ in range(g.count):
+                d = self.decisions[len(out)] if len(out) < len(self.decisions) else None
+                if d is None or not runs:
+                    out.append(None)
+                elif alone:
+                    out.append(d.info)
+                else:
+                    prefix = layer + "."
+                    out.append({k[len(prefix):]: v for k, v in d.info.items() if k.startswith(prefix)})
+        return out
+
 
 @dataclass(frozen=True)
 class Metric:

@@ -97,13 +97,19 @@ class Executor:
 
 class RemoteExecutor(Executor):
     """An executor whose agents run elsewhere (processes, Ray): ``submit`` hands the frames out
-    and returns, ``collect`` reads the answers; ``step`` is the two."""
+    and returns, ``collect`` reads the answers; ``step`` is the two.
 
-    def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
-        self.submit(obs, inboxes)
+    Sensing where the agents run: ``planes`` (the scenario's ``world.planes``, set before
+    ``start``) is the scene the agents' processes render their images from, and ``submit`` takes
+    each agent's render jobs (swarm.sensing.images), done there before its step."""
+
+    planes: list = []
+
+    def step(self, obs: list[Observation], inboxes: list[list[Message]], jobs: list[list] | None = None) -> list[Decision | None]:
+        self.submit(obs, inboxes, jobs)
         return self.collect()
 
-    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]], jobs: list[list] | None = None) -> None:
         raise NotImplementedError
 
     def collect(self) -> list[Decision | None]:

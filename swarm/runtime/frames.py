@@ -2,7 +2,7 @@
 
 ::
 
-    step   ("step", k, t, readings, oracle, inbox)      coordinator -> agent
+    step   ("step", k, t, readings, oracle, inbox, jobs)   coordinator -> agent
     reply  ("ok", action, outbox, info, events)         agent -> coordinator
            ("error", traceback)
 
@@ -13,7 +13,8 @@ takes about 4 us of Python, and, after every context switch of a lockstep tick, 
 cold (``swarm bench tick_processes``). ``oracle`` and ``info`` are typed ``Any``: records inside
 them are revived by :func:`comms.messages.revive`, so every frame decodes to what the generic
 codec gives. An action that is a float64 vector travels as a list of floats (bit-exact), which
-spares the agent the array extension hook.
+spares the agent the array extension hook. ``jobs`` are the images the agent's process renders
+before the step (swarm.sensing.images: readings come without them on the parallel executors).
 """
 
 from __future__ import annotations
@@ -24,12 +25,13 @@ import numpy as np
 
 from agents.base import Decision
 from agents.observations import Observation
-from comms.messages import Message, TypedDecoder, revive
+from comms.messages import Message, Record, TypedDecoder, revive
+from swarm.sensing.images import AgentImages
 
 
-def step_frame(obs: Observation, inbox: list[Message]) -> tuple:
+def step_frame(obs: Observation, inbox: list[Message], jobs: list[Record] | None = None) -> tuple:
     """The frame that asks an agent for its decision at this tick."""
-    return ("step", obs.k, obs.t, obs.readings, obs.oracle, inbox)
+    return ("step", obs.k, obs.t, obs.readings, obs.oracle, inbox, jobs or [])
 
 
 def ok_reply(d: Decision) -> tuple:
@@ -45,10 +47,12 @@ def error_reply(tb: str) -> tuple:
     return ("error", tb)
 
 
-def step_of(frame: Any) -> tuple[Observation, list[Message]]:
-    """Observation and inbox from a decoded step frame."""
+def step_of(frame: Any, images: AgentImages | None = None, agent: int = 0) -> tuple[Observation, list[Message]]:
+    """Observation and inbox from a decoded step frame; ``images`` renders the frame's jobs (and
+    repeats a slow camera's last image) for agent ``agent``."""
     oracle = frame[4]
-    obs = Observation(k=frame[1], t=frame[2], readings=frame[3], oracle=None if oracle is None else revive(oracle))
+    readings = frame[3] if images is None else images.complete(agent, frame[3], frame[6])
+    obs = Observation(k=frame[1], t=frame[2], readings=readings, oracle=None if oracle is None else revive(oracle))
     return obs, frame[5]
 
 
@@ -61,7 +65,7 @@ def decision_of(reply: Any) -> Decision:
 
 
 def _step(R: Any) -> Any:
-    return tuple[str, int, float, dict[str, R], Any, list[R]]
+    return tuple[str, int, float, dict[str, R], Any, list[R], list[R]]
 
 
 def _reply(R: Any) -> Any:

@@ -57,13 +57,15 @@ from agents.observations import Observation
 from comms.messages import Message, decode, encode
 from swarm.runtime import frames
 from swarm.runtime.executors import AgentStartError, RemoteExecutor, agent_rng
+from swarm.sensing.images import AgentImages
 
 
 MAIN_GUARD_EXIT = 213  # exit code of an agent process that found the main script starting a run
 
 
-def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes, seed: int, swarm_file: str) -> None:
-    """Body of one agent process."""
+def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes, seed: int, swarm_file: str,
+                 planes: list | None = None) -> None:
+    """Body of one agent process (``planes``: the scene its images are rendered from)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import swarm
@@ -76,6 +78,7 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
         behaviour = load_behaviour_class(module, qualname)()
         behaviour.reset(spec, agent_rng(seed, spec.index))
         steps = frames.step_decoder()
+        images = AgentImages(planes or [])
         gc.freeze()  # modules and the behaviour's state live for the run: keep the collector off them
         conn.send_bytes(encode(["ready"]))
     except Exception:
@@ -92,7 +95,7 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
         if frame[0] == "stop":
             return
         try:
-            d = behaviour.step(*frames.step_of(frame))
+            d = behaviour.step(*frames.step_of(frame, images, spec.index))
             if not isinstance(d, Decision):
                 raise TypeError(f"step returned {type(d).__name__}, expected a Decision")
             conn.send_bytes(encode(frames.ok_reply(d)))
@@ -220,7 +223,8 @@ class Processes(RemoteExecutor):
                 _block_sigint()
                 parent, child = ctx.Pipe(duplex=True)
                 module, qualname = spec_behaviour_path(spec)
-                p = ctx.Process(target=agent_worker, args=(child, module, qualname, encode(spec), seed, swarm.__file__),
+                p = ctx.Process(target=agent_worker, args=(child, module, qualname, encode(spec), seed, swarm.__file__,
+                                                           list(self.planes)),
                                 name=f"swarm-agent-{spec.id}", daemon=True)
                 p.start()
                 child.close()
@@ -267,12 +271,12 @@ class Processes(RemoteExecutor):
             out[i] = self._replies.decode(data)
         return out
 
-    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]], jobs: list[list] | None = None) -> None:
         """Write every live agent's frame; the agents think while the caller goes on."""
         self.failures = []
         self._live = [i for i in range(len(self.specs)) if self.active[i]]
         for i in self._live:
-            data = encode(frames.step_frame(obs[i], inboxes[i]))
+            data = encode(frames.step_frame(obs[i], inboxes[i], jobs[i] if jobs else None))
             try:
                 self.conns[i].send_bytes(data)
                 self.bytes_sent += len(data)

@@ -40,14 +40,18 @@ from swarm.runtime.executors import AgentStartError, RemoteExecutor, agent_rng
 class AgentGroupWorker:
     """The body of one actor: the behaviours of a few agents, stepped in agent order."""
 
-    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int) -> None:
+    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None) -> None:
         from swarm.registry import load_behaviour_class, plugin_modules
+        from swarm.sensing.images import AgentImages
 
         plugin_modules()  # reading records defined next to their sensors must decode here too
+        self.images = AgentImages(planes or [])  # the scene its agents' images are rendered from
+        self.indices: list[int] = []
         self.behaviours = []
         self.errors: dict[int, str] = {}
         for module, qualname, spec_bytes in entries:
             spec = decode(spec_bytes)
+            self.indices.append(spec.index)
             try:
                 b = load_behaviour_class(module, qualname)()
                 b.reset(spec, agent_rng(seed, spec.index))
@@ -64,12 +68,12 @@ class AgentGroupWorker:
         """frame: [step frame or None per agent] -> [ok reply | error reply | None]
         (swarm.runtime.frames)."""
         out = []
-        for b, item in zip(self.behaviours, self._steps.decode(frame)):
+        for b, index, item in zip(self.behaviours, self.indices, self._steps.decode(frame)):
             if item is None or b is None:
                 out.append(None)
                 continue
             try:
-                d = b.step(*frames.step_of(item))
+                d = b.step(*frames.step_of(item, self.images, index))
                 if not isinstance(d, Decision):
                     raise TypeError(f"step returned {type(d).__name__}, expected a Decision")
                 out.append(frames.ok_reply(d))
@@ -175,7 +179,7 @@ class RayExecutor(RemoteExecutor):
         self.actors = []
         for chunk in self.chunks:
             entries = [(*spec_behaviour_path(specs[i]), encode(specs[i])) for i in chunk]
-            self.actors.append(remote.options(name=None).remote(entries, seed))
+            self.actors.append(remote.options(name=None).remote(entries, seed, list(self.planes)))
         self._replies = frames.batch_reply_decoder()  # after spec_behaviour_path imported the behaviours' records
         # an actor's worker process starts and imports first: the agents' step timeout is not for that
         readies = self._gather([a.ready.remote() for a in self.actors], timeout=max(self.timeout, 60.0 + 5.0 * n))
@@ -205,12 +209,13 @@ class RayExecutor(RemoteExecutor):
                 out.append(None)
         return out
 
-    def submit(self, obs: list[Observation], inboxes: list[list[Message]]) -> None:
+    def submit(self, obs: list[Observation], inboxes: list[list[Message]], jobs: list[list] | None = None) -> None:
         """Send every actor its agents' frames (remote calls: they run while the caller goes on)."""
         self.failures = []
         self._refs = []
         for actor, chunk in zip(self.actors, self.chunks):
-            items = [frames.step_frame(obs[i], inboxes[i]) if self.active[i] else None for i in chunk]
+            items = [frames.step_frame(obs[i], inboxes[i], jobs[i] if jobs else None) if self.active[i] else None
+                     for i in chunk]
             self._refs.append(actor.step.remote(encode(items)))
 
     def collect(self) -> list[Decision | None]:

@@ -41,7 +41,7 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
-from swarm.runtime.executors import Executor, make_executor
+from swarm.runtime.executors import Executor, RemoteExecutor, make_executor
 
 STREAM_INIT, STREAM_SENSING, STREAM_LINKS, STREAM_GOALS = 1, 2, 3, 4
 
@@ -170,20 +170,24 @@ class Simulation:
     def reset(self) -> list[AgentSpec]:
         sc = self.scenario
         self.world = build_world(sc)
+        if self.executor is None:
+            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
+            if sc.sim.executor == "ray":
+                opts["agents_per_actor"] = sc.sim.agents_per_actor
+            self.executor = make_executor(sc.sim.executor, **opts)
+        # on the parallel executors images are rendered where the agents run (the same bytes)
+        self.deferred = isinstance(self.executor, RemoteExecutor) and sc.sim.render_in == "agents"
         self.sensing = Sensing(
             [{name: make_sensor(name, p) for name, p in g.sensors.items()} for g in sc.agents],
-            [g.oracle for g in sc.agents],
+            [g.oracle for g in sc.agents], deferred=self.deferred, dt=sc.sim.dt,
         )
         self.sensing_rng = stream(sc.seed, STREAM_SENSING)
         self.ids = self.world.ids
         self.link = LinkModel(sc.comms.range, sc.comms.loss, sc.comms.latency)
         self.router = Router(self.ids, self.link, stream(sc.seed, STREAM_LINKS))
         self.specs = self._specs()
-        if self.executor is None:
-            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
-            if sc.sim.executor == "ray":
-                opts["agents_per_actor"] = sc.sim.agents_per_actor
-            self.executor = make_executor(sc.sim.executor, **opts)
+        if isinstance(self.executor, RemoteExecutor):
+            self.executor.planes = list(sc.world.planes)
         self.executor.start(self.specs, sc.seed)
         self.active = np.ones(len(self.ids), dtype=bool)
         self.actions = [a for g, u in zip(self.world.groups, self.world.last_actions) for a in u]
@@ -253,7 +257,10 @@ class Simulation:
         """
         obs, truths = self.sensing.observe(self.world, self.sensing_rng)
         inbox = self.router.deliver(self.k)
-        self.executor.submit(obs, inbox)
+        if self.deferred:
+            self.executor.submit(obs, inbox, self.sensing.jobs(len(obs)))
+        else:
+            self.executor.submit(obs, inbox)
         graph = self.graph()
         decisions = self.executor.collect()
         self._reject_invalid_actions(decisions)

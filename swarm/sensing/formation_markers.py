@@ -111,6 +111,6 @@ class FormationMarkers(Pinhole):
             d = desc[m]
             if p.desc_noise > 0:
                 d = (d + rng.normal(0.0, p.desc_noise, d.shape)).astype(np.float32)
-            reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
+            reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image, stamp=world.t)
             out.append((reading, {"ids": ids[m], "role": role[m], "depth": z[i, m], "T_world_camera": T_cam[i]}))
         return out

@@ -127,17 +127,47 @@ class Images:
 INLINE = Images(deferred=False)
 
 
-def complete(readings: dict[str, Any], jobs: list[RenderJob], renderer: SceneRenderer) -> dict[str, Any]:
-    """The readings with the jobs' images in place (in the agent's process, before its step)."""
-    if not jobs:
-        return readings
-    out = dict(readings)
-    for job in jobs:
-        img = renderer.render(job)
-        name = job.path[0]
-        if len(job.path) == 1:
-            out[name] = msgspec.structs.replace(out[name], image=img)
-        else:
-            eye = job.path[1]
-            out[name] = msgspec.structs.replace(out[name], **{eye: msgspec.structs.replace(getattr(out[name], eye), image=img)})
-    return out
+def _get(readings: dict[str, Any], path: tuple[str, ...]) -> Any:
+    r = readings.get(path[0])
+    return getattr(r, path[1], None) if r is not None and len(path) > 1 else r
+
+
+def _put(readings: dict[str, Any], path: tuple[str, ...], image: np.ndarray) -> None:
+    name = path[0]
+    if len(path) == 1:
+        readings[name] = msgspec.structs.replace(readings[name], image=image)
+    else:
+        eye = msgspec.structs.replace(getattr(readings[name], path[1]), image=image)
+        readings[name] = msgspec.structs.replace(readings[name], **{path[1]: eye})
+
+
+class AgentImages:
+    """In the process where agents run: renders their jobs from the scene of ``planes`` (built at
+    the first job) and gives a reading between two frames of a slow camera (the same ``stamp``)
+    the image it had at its frame."""
+
+    def __init__(self, planes: list[dict[str, Any]]) -> None:
+        self.planes = planes
+        self.renderer: SceneRenderer | None = None
+        self.last: dict[tuple[int, tuple[str, ...]], tuple[float, np.ndarray]] = {}  # (agent, path) -> (stamp, image)
+
+    def complete(self, agent: int, readings: dict[str, Any], jobs: list[RenderJob]) -> dict[str, Any]:
+        """Agent ``agent``'s readings with their images in place."""
+        if not jobs and not self.last:
+            return readings
+        out = dict(readings)
+        for job in jobs:
+            if self.renderer is None:
+                self.renderer = SceneRenderer(self.planes)
+            path = tuple(job.path)
+            image = self.renderer.render(job)
+            _put(out, path, image)
+            self.last[(agent, path)] = (float(_get(out, path).stamp), image)
+        done = {tuple(j.path) for j in jobs}
+        for (a, path), (stamp, image) in self.last.items():
+            if a != agent or path in done:
+                continue
+            r = _get(out, path)
+            if r is not None and r.image is None and float(r.stamp) == stamp:  # the same frame again
+                _put(out, path, image)
+        return out

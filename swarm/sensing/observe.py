@@ -19,10 +19,12 @@ class Sensing:
     without them, and :meth:`jobs` gives, after each ``observe``, what each agent renders.
     """
 
-    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False) -> None:
+    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False, dt: float = 0.1) -> None:
         self.sensors = sensors
         self.oracle = oracle
         self.images = Images(deferred)
+        self.dt = dt
+        self.frames: dict[tuple[int, str], list[tuple[Any, dict[str, Any]]]] = {}  # the last frame of each slow camera
         for group in sensors:
             for sensor in group.values():
                 sensor.images = self.images
@@ -37,13 +39,20 @@ class Sensing:
         n = world.n_agents
         readings: list[dict[str, Any]] = [{} for _ in range(n)]
         truths: list[dict[str, Any]] = [{} for _ in range(n)]
-        for g, x, sens in zip(world.groups, world.states, self.sensors):
+        for gi, (g, x, sens) in enumerate(zip(world.groups, world.states, self.sensors)):
             if not sens:
                 continue
             T = g.body.pose(x)
             idx = np.arange(g.offset, g.offset + g.count)
             for name, sensor in sens.items():
-                for i, (reading, truth) in zip(idx, sensor.observe(T, world, idx, rng, states=x, body=g.body)):
+                period = sensor.frame_period(self.dt)
+                if period == 1:
+                    got = sensor.observe(T, world, idx, rng, states=x, body=g.body)
+                elif world.k % period == 0 or (gi, name) not in self.frames:  # a new frame
+                    got = self.frames[(gi, name)] = sensor.observe(T, world, idx, rng, states=x, body=g.body)
+                else:  # between frames: the last one again, with its stamp (its images stay where they are)
+                    got = self.frames[(gi, name)]
+                for i, (reading, truth) in zip(idx, got):
                     readings[i][name] = reading
                     truths[i][name] = truth
         obs = []

@@ -72,6 +72,11 @@ class Sensor:
         """The sensor as its behaviour sees it (agents.spec); subclasses give their own record."""
         return SensorSpec(kind=self.kind)
 
+    def frame_period(self, dt: float) -> int:
+        """Ticks between two frames: round(1 / (rate_hz dt)), at least 1 (1 without ``rate_hz``)."""
+        rate = getattr(self.p, "rate_hz", None)
+        return 1 if rate is None else max(1, round(1.0 / (rate * dt)))
+
     def observe(self, T_world_body: np.ndarray, world: Any, agents: np.ndarray, rng: np.random.Generator,
                 states: np.ndarray | None = None, body: Any = None) -> list[tuple[Any, dict[str, Any]]]:
         """Readings and truths for robots ``agents`` (global indices) at poses ``T_world_body``.
@@ -103,6 +108,7 @@ class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     render_every: PosInt = 1
     image_noise: NonNeg = 0.0
     blur: NonNeg = 0.0
+    rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     def K(self) -> np.ndarray:
         return intrinsics(self.fx, self.fy, self.u0, self.v0, self.skew)
@@ -178,7 +184,7 @@ def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents
         if p.render and world.k % p.render_every == 0:
             image = images.pinhole(int(agents[i]), list(path), K, size, T_world_camera[i], world, p.image_noise, p.blur,
                                    int(rng.integers(2**31)))
-        reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
+        reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image, stamp=world.t)
         out.append((reading, {"ids": seen, "depth": depth, "T_world_camera": T_world_camera[i]}))
     return out
 
@@ -264,6 +270,7 @@ class Bearing(Sensor):
         render_every: PosInt = 1
         image_noise: NonNeg = 0.0
         blur: NonNeg = 0.0
+        rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     @classmethod
     def scenario_error(cls, params: dict[str, Any], world: Any) -> tuple[str, str] | None:
@@ -297,7 +304,7 @@ class Bearing(Sensor):
             image = None
             if self.p.render and world.k % self.p.render_every == 0:
                 image = self._panorama(int(agents[i]), T_world_body[i], world, int(rng.integers(2**31)))
-            out.append((BearingReading(bearings=b, desc=d, image=image), {"ids": lm.ids[m]}))
+            out.append((BearingReading(bearings=b, desc=d, image=image, stamp=world.t), {"ids": lm.ids[m]}))
         return out
 
     def _panorama(self, agent: int, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray | None:

@@ -108,6 +108,8 @@ def test_bearing_sensor_gives_ccw_angle_from_heading():
     s = make_sensor("bearing", {})
 
     class W:
+        t = 0.0
+
         class landmarks:
             points = np.array([[1.0, 1.0, 0.0], [0.0, -2.0, 0.5]])
             desc = np.zeros((2, 4), np.float32)

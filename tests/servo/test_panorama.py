@@ -102,6 +102,7 @@ def test_bearing_sensor_render_true_carries_the_panorama():
         landmarks = Landmarks(P, np.eye(2, dtype=np.float32), np.arange(2))
         planes = ({"kind": "wall", "p0": [4, -3], "p1": [4, 3], "height": 2.0, "seed": 1},)
         k = 0
+        t = 0.0
         groups: tuple = ()
         states: tuple = ()
 

@@ -27,6 +27,7 @@ pose_st = st.tuples(st.floats(-6, -2.5), st.floats(-2, 2), st.floats(-0.5, 0.5))
 def _world(points: np.ndarray):
     class W:
         landmarks = Landmarks(points, np.eye(len(points), dtype=np.float32), np.arange(len(points)))
+        t = 0.0
     return W()
 
 
