@@ -67,6 +67,7 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
                  planes: list | None = None) -> None:
     """Body of one agent process (``planes``: the scene its images are rendered from)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    single_threaded()
     try:
         import swarm
         from swarm.registry import load_behaviour_class, plugin_modules
@@ -105,6 +106,14 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
             except (BrokenPipeError, OSError):
                 pass
             return
+
+
+def single_threaded() -> None:
+    """One thread for OpenCV in an agent process: the agents are the parallelism, and N agents
+    each running a pool of OpenCV threads on the same cores only take turns."""
+    import cv2
+
+    cv2.setNumThreads(1)
 
 
 def importing_main_script() -> bool:

@@ -42,8 +42,10 @@ class AgentGroupWorker:
 
     def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None) -> None:
         from swarm.registry import load_behaviour_class, plugin_modules
+        from swarm.runtime.processes import single_threaded
         from swarm.sensing.images import AgentImages
 
+        single_threaded()  # as in an agent process: the actors are the parallelism
         plugin_modules()  # reading records defined next to their sensors must decode here too
         self.images = AgentImages(planes or [])  # the scene its agents' images are rendered from
         self.indices: list[int] = []
