@@ -10,16 +10,26 @@ observations       Box float32 from the agent's own sensors and inbox only; the 
                    scenario is in swarm/env/observation.py (``scenario_tables``)
 rewards            team reward ``env.reward_scale * metric`` of the scenario's ``env.reward``
                    metric (e.g. -heading_spread), 0 when the scenario names none
-terminations       when the reward metric falls below ``env.terminate_below``; an agent whose
-                   behaviour process fails is terminated
-truncations        after ``max_cycles`` steps (default: the scenario's ``sim.steps``)
+terminations       when the reward metric falls below ``env.terminate_below``; a learner whose
+                   body leaves its valid region (below the ground, a flipped quadrotor: the
+                   world halts it) is terminated, ``infos[agent]["terminated"]`` says why
+truncations        after ``max_cycles`` steps (default: the scenario's ``sim.steps``); every
+                   learner when another agent fails (its behaviour or its body) and the
+                   scenario says ``sim.on_agent_failure: stop`` (``infos[agent]["truncated"]``)
+infos              ``metrics`` (the scenario's metrics, None when undefined), and the keys above
 render_mode        "rgb_array": top-down HxWx3 uint8; "human": the live viser view on 127.0.0.1
 =================  ==========================================================================
 
 The learners' behaviours keep running: they still handle their agent's messages (what the robot
 says to its neighbours), and their action for the current observation is the expert action,
 ``env.unwrapped.expert_action(agent)``. Only the learners' actions come from the policy; every
-other agent (a leader, a flying camera) acts by its scenario behaviour.
+other agent (a leader, a flying camera) acts by its scenario behaviour. An agent left out of
+``actions`` (or given None) acts by its behaviour.
+
+The learner owns its body: when the behaviour beside it fails (the policy drove the robot where
+the scenario's law cannot compute), the episode goes on, ``infos[agent]["behaviour_error"]``
+holds the error's last line from then on, the agent sends no more messages and
+``expert_action`` returns None. ``step`` never raises because a behaviour failed.
 
 Overrides: keyword arguments set scenario fields, with ``__`` for dots
 (``comms__loss=0.2``, ``agents__0__count=4``), or pass ``set=["comms.loss=0.2"]``.
@@ -129,6 +139,7 @@ class SwarmParallelEnv(ParallelEnv):
         self._next_seed = int(np.random.default_rng(seed).integers(2**31))
         sc = copy.deepcopy(self.scenario)
         sc.seed = int(seed)
+        sc.sim.on_agent_failure = "continue"  # the env decides what a failure ends (see _outcomes)
         observers = []
         if self.render_mode == "human":
             from swarm.viz.live import LiveViewer
@@ -136,13 +147,18 @@ class SwarmParallelEnv(ParallelEnv):
             # a viewer observes one simulation: the previous one closed with its simulation
             self._viewer = LiveViewer(host="127.0.0.1", port=8080)
             observers.append(self._viewer)
-        self.sim = Simulation(sc, observers=observers)
+        self.sim = Simulation(sc, observers=observers, learners=frozenset(self._index[a] for a in self.possible_agents))
         self.sim.reset()
         self.cycles = 0
         self.agents = list(self.possible_agents)
+        self._out: dict[int, str] = {}  # agents out of the run (not learners), with why
         self._last_graph = self.sim.graph()
         self._pending = self.sim.decide()
-        return self._observations(), {a: {} for a in self.agents}
+        return self._observations(), {a: self._errors(a) for a in self.agents}
+
+    def _errors(self, agent: str) -> dict[str, str]:
+        err = self.sim.behaviour_errors.get(self._index[agent])
+        return {"behaviour_error": err} if err is not None else {}
 
     def _observations(self) -> dict[str, np.ndarray]:
         p = self._pending
@@ -152,13 +168,14 @@ class SwarmParallelEnv(ParallelEnv):
             out[a] = self._layouts[a].encode(p.obs[i], p.inbox[i], goal_image(self.sim.specs[i]))
         return out
 
-    def step(self, actions: dict[str, np.ndarray]):
+    def step(self, actions: dict[str, np.ndarray | None]):
         given = {}
         for a, act in actions.items():
             if a not in self._index or a not in self.agents:
                 raise ValueError(f"actions: {a!r} is not a live agent of this env (agents: {self.agents})")
-            given[self._index[a]] = np.clip(np.asarray(act, dtype=np.float64).reshape(-1),
-                                            self._act_spaces[a].low, self._act_spaces[a].high)
+            if act is not None:
+                given[self._index[a]] = np.clip(np.asarray(act, dtype=np.float64).reshape(-1),
+                                                self._act_spaces[a].low, self._act_spaces[a].high)
         result = self.sim.finish(self._pending, given)
         self._last_graph = result.graph
         self.cycles += 1
@@ -166,24 +183,42 @@ class SwarmParallelEnv(ParallelEnv):
         value = result.metrics.get(opts.reward) if opts.reward else None
         reward = float(opts.reward_scale * value) if value is not None and np.isfinite(value) else 0.0
         done = bool(opts.terminate_below is not None and value is not None and value < opts.terminate_below)
-        trunc = self.cycles >= self.max_cycles
         self._pending = self.sim.decide()
         live = self.agents
+        stopped = self._outcomes(result.events + self._pending.events)
+        faults = self.sim.world.faults
         rewards = {a: reward for a in live}
-        terminations = {a: bool(done or not self.sim.active[self._index[a]]) for a in live}
-        truncations = {a: bool(trunc) for a in live}
+        terminations = {a: bool(done or self._index[a] in faults) for a in live}
+        truncations = {a: bool(self.cycles >= self.max_cycles or stopped) for a in live}
         observations = self._observations()
         metrics = {k: (v if np.isfinite(v) else None) for k, v in result.metrics.items()}
-        infos = {a: {"metrics": dict(metrics)} for a in live}
+        infos = {a: {"metrics": dict(metrics), **self._errors(a)} for a in live}
+        for a in live:
+            if self._index[a] in faults:
+                infos[a]["terminated"] = f"body halted: {faults[self._index[a]]}"
+            elif stopped:
+                infos[a]["truncated"] = stopped
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]
         return observations, rewards, terminations, truncations, infos
 
-    def expert_action(self, agent: str) -> np.ndarray:
-        """The scenario behaviour's action for the agent's current observation (float32)."""
+    def _outcomes(self, events: list[tuple[str, str]]) -> str:
+        """Note the agents (not learners) newly out of the run; the reason when that ends the
+        episode (the scenario's ``on_agent_failure: stop``), else ''."""
+        why = {agent: text.splitlines()[-1] for agent, text in events}
+        new = [i for i in np.flatnonzero(~self.sim.active) if i not in self.sim.learners and i not in self._out]
+        for i in new:
+            self._out[int(i)] = why.get(self.sim.ids[i], "out of the run")
+        if new and self.scenario.sim.on_agent_failure == "stop":
+            return "; ".join(f"{self.sim.ids[i]}: {self._out[int(i)]}" for i in new)
+        return ""
+
+    def expert_action(self, agent: str) -> np.ndarray | None:
+        """The scenario behaviour's action for the agent's current observation (float32), or
+        None when it has none (its behaviour failed: ``infos[agent]["behaviour_error"]``)."""
         d = self._pending.decisions[self._index[agent]]
-        space = self._act_spaces[agent]
         if d is None:
-            return np.zeros(space.shape, np.float32)
+            return None
+        space = self._act_spaces[agent]
         return np.clip(np.asarray(d.action, dtype=np.float32), space.low, space.high)
 
     def render(self):

@@ -124,10 +124,15 @@ def goal_matrix(body, pose: list[float]) -> np.ndarray:
 class Simulation:
     """A scenario, ready to run: world, sensing, router, executor and observers."""
 
-    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None):
+    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None,
+                 learners: frozenset[int] = frozenset()):
         self.scenario = scenario
         self.executor = executor
         self.observers = list(observers or [])
+        # agents whose actions come from outside (the PettingZoo env's learners): their behaviour
+        # may fail without taking their body out of the run (``behaviour_errors`` says why)
+        self.learners = frozenset(learners)
+        self.behaviour_errors: dict[int, str] = {}
         self.k = 0
         self.started = False
 
@@ -221,13 +226,20 @@ class Simulation:
 
     def finish(self, p: "Pending", actions: dict[int, np.ndarray] | None = None) -> StepResult:
         """Second half: send the outboxes, move the world (``actions`` replace the decisions'
-        actions of the agents they name: the PettingZoo env's learners), metrics, observers."""
+        actions of the agents they name: the PettingZoo env's learners), metrics, observers.
+        A body the world halts (it left its valid region, World.faults) stops its agent: an event,
+        and the run stops after recording it under ``on_agent_failure: stop`` (learners excepted)."""
         sc, k = self.scenario, p.k
         decisions = p.decisions
         links = self.router.send(k, p.graph, [d.outbox if d is not None else [] for d in decisions])
         self.actions = self._actions(decisions, actions or {})
+        before = self.world.faults
         self.world = self.world.step(self.actions, sc.sim.dt, sc.sim.substeps)
-        events = list(p.events)
+        halted = [i for i in self.world.faults if i not in before]
+        for i in halted:  # the body left its valid region: the agent stops with it
+            self.active[i] = False
+            self.executor.active[i] = False
+        events = list(p.events) + [(self.ids[i], f"body halted: {self.world.faults[i]}") for i in halted]
         for i, d in enumerate(decisions):
             if d is not None:
                 events.extend((self.ids[i], e) for e in d.events)
@@ -236,6 +248,9 @@ class Simulation:
         self.k += 1
         for o in self.observers:
             o.record(result)
+        stops = [i for i in halted if i not in self.learners]
+        if stops and sc.sim.on_agent_failure == "stop":
+            raise AgentFailed(f"agent {', '.join(self.ids[i] for i in stops)} halted at step {k}: {self.world.faults[stops[0]]}")
         return result
 
     def metrics(self, r: StepResult) -> dict[str, float]:
@@ -263,18 +278,22 @@ class Simulation:
         return out
 
     def _handle_failures(self) -> list[tuple[str, str]]:
-        events = []
+        events, stops = [], []
         for f in self.executor.failures:
-            self.active[f.index] = False
             events.append((f.agent, f"agent failed: {f.error.strip()}"))
-        if self.executor.failures and self.scenario.sim.on_agent_failure == "stop":
+            if f.index in self.learners:  # the learner keeps its body: only its behaviour is out
+                self.behaviour_errors[f.index] = f.error.strip().splitlines()[-1]
+                continue
+            self.active[f.index] = False
+            stops.append(f)
+        if stops and self.scenario.sim.on_agent_failure == "stop":
             for o in self.observers:
                 rec = getattr(o, "event", None)
                 if rec is not None:
                     for a, e in events:
                         rec(self.k, a, e)
-            names = ", ".join(f.agent for f in self.executor.failures)
-            last = self.executor.failures[0].error.strip().splitlines()[-1]
+            names = ", ".join(f.agent for f in stops)
+            last = stops[0].error.strip().splitlines()[-1]
             raise AgentFailed(f"agent {names} failed at step {self.k}: {last}")
         return events
 

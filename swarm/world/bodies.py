@@ -5,6 +5,13 @@ strictly), the shape of its state and action, and pure functions on (n, state_di
 ``initial_state(poses)``, ``step(x, u, dt)``, ``pose(x)`` (n, 4, 4 ``T_world_body``),
 ``position(x)`` (n, 3). Actions are clipped to the body's limits by ``clip``.
 
+Validity: ``invalid(x, ground)`` says, per robot, why a state is outside the body's valid region
+(a body that flies below the ground ``z = ground``, a flipped quadrotor, a non-finite state), or
+None when every state is valid; ``halted(x_before, x_after, ground)`` is the state the world then
+holds the robot in: at rest where it touched the ground (the crossing interpolated between the
+two states), or where its state first became invalid. The world (swarm/world/state.py) applies
+both after every integration step; the tick stops the agent and the PettingZoo env terminates it.
+
 Frames (DESIGN.md): world x east, y north, z up; a ground robot's body frame has x forward,
 y left, z up; theta counter-clockwise from +x.
 """
@@ -74,6 +81,41 @@ class BodyModel:
     def stop_action(self, n: int) -> np.ndarray:
         """The action of a robot that stops (zero velocities, hover thrust for a quadrotor)."""
         return np.zeros((n, self.action_dim))
+
+    def invalid(self, x: np.ndarray, ground: float | None) -> np.ndarray | None:
+        """Why each state is invalid: an (n,) array of reasons ('' for a valid state), or None when
+        all are valid (the common answer, kept cheap). Here: a non-finite state, and a body that
+        flies (not ``planar``) with its position below ``ground`` (None: no ground)."""
+        finite = np.isfinite(x).all(axis=1)
+        below = None if self.planar or ground is None else self.position(np.where(finite[:, None], x, 0.0))[:, 2] < ground
+        if finite.all() and (below is None or not below.any()):
+            return None
+        why = np.full(len(x), "", dtype=object)
+        if below is not None:
+            z = self.position(np.where(finite[:, None], x, 0.0))[:, 2]
+            for i in np.flatnonzero(below):
+                why[i] = f"below the ground (z = {z[i]:.3f} m < {ground:g} m)"
+        why[~finite] = "non-finite state"
+        return why
+
+    def halted(self, before: np.ndarray, after: np.ndarray, ground: float | None) -> np.ndarray:
+        """The states the world holds robots in once ``invalid`` (rows of ``before``/``after``):
+        a body that crossed the ground at rest at the crossing point; else its last valid state."""
+        out = np.array(before, dtype=float, copy=True)
+        if ground is None or self.planar:
+            return out
+        p0, p1 = self.position(before), self.position(np.nan_to_num(after))
+        crossed = np.isfinite(after).all(axis=1) & (p0[:, 2] >= ground) & (p1[:, 2] < ground)
+        if crossed.any():
+            s = ((p0[:, 2] - ground) / np.where(crossed, p0[:, 2] - p1[:, 2], 1.0))[:, None]
+            p = p0 + s * (p1 - p0)
+            p[:, 2] = ground
+            out[crossed] = self.at_rest(out[crossed], p[crossed])
+        return out
+
+    def at_rest(self, x: np.ndarray, position: np.ndarray) -> np.ndarray:
+        """States moved to ``position`` (n, 3), not moving; every body that flies defines it."""
+        raise NotImplementedError
 
 
 def _planar_pose(x: np.ndarray, z: float = 0.0) -> np.ndarray:
@@ -208,7 +250,8 @@ class Quadrotor(BodyModel):
         I Omega_dot = -Omega x I Omega + Gamma        (4)
 
     ``input: thrust`` takes action (T, Gamma_x, Gamma_y, Gamma_z); ``input: thrust_rate`` takes
-    (T_dot, Gamma) and integrates T (the paper's eq (21) controls the thrust rate). Integration is
+    (T_dot, Gamma) and integrates T, held in [0, thrust_max] (the paper's eq (21) controls the thrust
+rate; rotors cannot push down). Integration is
     RK4 on (xi, V, R, Omega, T) with R re-orthonormalised (polar decomposition) after every step,
     so R stays on SO(3) without drift. Init pose: (x, y, z, yaw).
     """
@@ -263,6 +306,8 @@ class Quadrotor(BodyModel):
         e3 = np.array([0.0, 0.0, 1.0])
         xi_dot = np.einsum("nij,nj->ni", Rm, V)
         g_body = np.einsum("nji,j->ni", Rm, e3)  # R^T e3
+        if p.input == "thrust_rate":  # within the RK4 stages too: the thrust acts in [0, thrust_max]
+            T = np.clip(T, 0.0, p.thrust_max)
         F = T[:, None] * e3 - p.mass * p.gravity * g_body
         V_dot = -np.cross(Om, V) + F / p.mass
         Om_dot = (-np.cross(Om, Om * I) + Gam) / I
@@ -293,12 +338,35 @@ class Quadrotor(BodyModel):
         xi1, V1 = xi + dt * comb[0], V + dt * comb[1]
         R1 = orthonormalise(Rm + dt * comb[2])
         Om1, T1 = Om + dt * comb[3], T + dt * comb[4]
+        if self.p.input == "thrust_rate":  # the rotors' thrust stays in [0, thrust_max]: they cannot push down
+            T1 = np.clip(T1, 0.0, self.p.thrust_max)
         out = np.empty_like(x)
         out[:, 0:3], out[:, 3:6], out[:, 6:15], out[:, 15:18], out[:, 18] = xi1, V1, R1.reshape(n, 9), Om1, T1
         return out
 
     def pose(self, x: np.ndarray) -> np.ndarray:
         return make_T(x[:, 6:15].reshape(-1, 3, 3), x[:, 0:3])
+
+    def invalid(self, x: np.ndarray, ground: float | None) -> np.ndarray | None:
+        """As the base class, and flipped: the thrust axis (body z) more than 90 deg from up,
+        where the thrust can no longer hold the body up (R_world_body[2, 2] < 0)."""
+        why = super().invalid(x, ground)
+        up = x[:, 14]  # R_world_body[2, 2] (row-major R in columns 6..14)
+        flipped = up < 0
+        if not flipped.any():
+            return why
+        if why is None:
+            why = np.full(len(x), "", dtype=object)
+        for i in np.flatnonzero(flipped & (why == "")):
+            why[i] = f"flipped (thrust axis {np.degrees(np.arccos(np.clip(up[i], -1, 1))):.0f} deg from up)"
+        return why
+
+    def at_rest(self, x: np.ndarray, position: np.ndarray) -> np.ndarray:
+        out = x.copy()
+        out[:, 0:3] = position
+        out[:, 3:6] = 0.0
+        out[:, 15:18] = 0.0
+        return out
 
     @staticmethod
     def unpack(x: np.ndarray) -> dict[str, np.ndarray]:
@@ -351,6 +419,11 @@ class FlyingCamera(BodyModel):
     def pose(self, x: np.ndarray) -> np.ndarray:
         return make_T(rot_z(x[:, 3]), x[:, 0:3])
 
+    def at_rest(self, x: np.ndarray, position: np.ndarray) -> np.ndarray:
+        out = x.copy()
+        out[:, 0:3] = position
+        return out
+
 
 class FreeCamera(BodyModel):
     """A 6-DOF body with full velocity control (for IBVS/PBVS): state (x, y, z, R row-major),
@@ -402,6 +475,11 @@ class FreeCamera(BodyModel):
 
     def pose(self, x: np.ndarray) -> np.ndarray:
         return make_T(x[:, 3:12].reshape(-1, 3, 3), x[:, 0:3])
+
+    def at_rest(self, x: np.ndarray, position: np.ndarray) -> np.ndarray:
+        out = x.copy()
+        out[:, 0:3] = position
+        return out
 
 
 def make_body(kind: str, params: dict) -> BodyModel:

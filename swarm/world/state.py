@@ -3,6 +3,12 @@
 ``world.step(actions, dt)`` returns a new :class:`World`; nothing is changed in place. Agents are
 numbered group by group in scenario order (agent ``<group>_<i>``); ``actions`` is one array per
 agent in that order.
+
+Validity: after every integration (sub)step each body model says which of its robots left its
+valid region (``BodyModel.invalid``: below the ground ``z = ground``, a flipped quadrotor, a
+non-finite state). Such a robot is halted (``BodyModel.halted``: at rest where it touched the
+ground, else at its last valid state), its reason is kept in ``faults`` (agent index -> reason) and
+the world holds it there from then on, whatever its action. Nothing passes through the ground.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ class World:
     t: float = 0.0
     k: int = 0
     last_actions: tuple[np.ndarray, ...] = field(default=())
+    ground: float | None = 0.0  # height of the ground no body passes (None: no ground)
+    faults: dict[int, str] = field(default_factory=dict)  # halted agents: index -> why (never mutated)
 
     @property
     def n_agents(self) -> int:
@@ -74,13 +82,27 @@ class World:
         raise IndexError(agent)
 
     def step(self, actions: list[np.ndarray], dt: float, substeps: int = 1) -> "World":
-        """Integrate every body with its action held over dt (in ``substeps`` equal steps)."""
+        """Integrate every body with its action held over dt (in ``substeps`` equal steps); a robot
+        whose state leaves its valid region is halted (see the module docstring)."""
         new_states, applied = [], []
+        faults = self.faults
         h = dt / substeps
         for g, x in zip(self.groups, self.states):
             u = g.body.clip(np.stack([np.asarray(a, dtype=float) for a in actions[g.slice]]))
+            held = [i - g.offset for i in faults if g.offset <= i < g.offset + g.count]
             for _ in range(substeps):
-                x = g.body.step(x, u, h)
+                x1 = g.body.step(x, u, h)
+                if held:
+                    x1[held] = x[held]
+                why = g.body.invalid(x1, self.ground)
+                if why is not None:
+                    bad = [int(i) for i in np.flatnonzero(why != "") if i not in held]
+                    if bad:
+                        x1[bad] = g.body.halted(x[bad], x1[bad], self.ground)
+                        faults = {**faults, **{g.offset + i: str(why[i]) for i in bad}}
+                        held = sorted(held + bad)
+                x = x1
             new_states.append(x)
             applied.append(u)
-        return replace(self, states=tuple(new_states), t=self.t + dt, k=self.k + 1, last_actions=tuple(applied))
+        return replace(self, states=tuple(new_states), t=self.t + dt, k=self.k + 1, last_actions=tuple(applied),
+                       faults=faults)
