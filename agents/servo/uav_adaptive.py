@@ -10,10 +10,12 @@ image at F* is the scenario's ``goal.reference`` (AgentSpec.reference_view); the
 (``goal.path``) are the desired image sequence over one ``period`` (s). The behaviour never sees
 position or depth.
 
-Params: the gains k1..k5, gamma1, gamma2 and rho_hat0 (b_hat0 = 1 / rho_hat0 unless given) of
-sec. V; ``period`` and ``harmonics`` of the desired sequence's Fourier model; ``variant``
-(paper | corrected), ``gamma1_boost``, ``gamma2_boost``, ``boost_below``,
-``omega_v_feedforward`` and ``x_term`` (derived | printed) select the corrections below.
+Params: ``variant`` (paper | default) presets every setting of the law (``VARIANTS``); a field
+given (not None) overrides its variant's value: the gains k1..k5, gamma1, gamma2 of sec. V and
+``gamma1_boost``, ``gamma2_boost`` (adaptation gains once |delta1| < ``boost_below``),
+``eq26_sign``, ``omega_v_feedforward``, ``x_term`` (derived | printed), ``eps_estimate`` (eq10 |
+attitude) and ``eps_filter`` (the observer gain L, 1/s); also rho_hat0 (b_hat0 = 1 / rho_hat0
+unless given) and ``period``, ``harmonics`` of the desired sequence's Fourier model.
 Info logged per step: rho_hat, b_hat, |delta1|, eps, eps_d, thrust, uv (the five points in
 reference order, NaN when unseen) and uv_desired (p_d ~ (I + eps_d n*^T) p*).
 
@@ -28,7 +30,7 @@ The law, with D x := x_dot + Omega x x for body vectors (so D(R^T a) = R^T a_dot
     [u/m]^v = A rho^' + Y - delta2 - k3 delta3                                      (20)
     T' = -m e3^T [u/m]^v                                                            (21)
     T sk(e3) Omega^v = m pi_e3 [u/m]^v   ->  Omega1^v = m u2^v / T, Omega2^v = -m u1^v / T   (22)
-    Omega_{1,2}' = (-k4 + s T'/T)(Omega - Omega^v)_{1,2}, s = +1 printed, -1 corrected     (26)
+    Omega_{1,2}' = (-k4 + s T'/T)(Omega - Omega^v)_{1,2}, s = +1 printed, -1 default       (26)
     Omega_3' = -k5 Omega_3                                                          (28)
     Gamma = I Omega' + Omega x I Omega                                              (27)
 
@@ -49,34 +51,43 @@ checks every term against finite differences of the closed loop):
           - k1/m (b^' R^T eps_d' + b^ R^T eps_d'') - b^' R^T eps_d'' - b^ R^T eps_d'''
           + rho^ (-rho^ V - R^T eps_d') - k2/m (F/m - b^' w - b^ Dw^k),
       Dw^k = k1/m (-rho^ V - R^T eps_d') - R^T eps_d''.
-  The printed X has the opposite sign on its rho^ and b^ terms (and m for m^2); ``x_term:
-  printed`` runs it for comparison.
+  The printed X has the opposite sign on its rho^ and b^ terms (and m for m^2); the paper
+  variant runs it (``x_term: printed``). The printed Y has no eps_d''' term (assumption 1 says
+  one is needed) and a b^'^2 term with no origin in the derivation: both variants use the
+  derived Y.
 * eq (26) is printed with +T'/T. Since delta4 = T sk(e3)(Omega - Omega^v), that gives
   d/dt delta4 = (2 T'/T - k4) delta4 (Omega^v' neglected, "high gain"); -k4 delta4 needs -T'/T.
 * Stability (29)-(33): k1, k2, k3 > 0 and k4 > m^2 / (2 k3), checked at reset (ValueError naming
   the gain). In the per-unit-mass form the quadratic form of (29) needs only k3 k4 > 1/4; (33)
   is stricter and is what we check. The yaw gain k5 is not given in the paper (default 1).
 
-Published gains (``variant: paper``, k1 = 2.5, gamma1 = 1/400, gamma2 = 1/80) - what happens
-(benchmarks/bench_uav.py): from the sec. V start (5, 4, 12), 9 m from the circle, the first
-stage asks V^v = b^ k1/m delta1 ~ 20 m/s and the second a downward acceleration above g. The
-thrust falls from 15 N (the target leaves a 1600x1200, f = 300 px image at t = 0.3 s); with an
-unbounded image T crosses 0 at t = 1.75 s and eq (22), Omega^v = m u^v / T, is singular.
-Started near the circle the law tracks and rho^ -> 1/3, but b^ stays at 4: the excitation of
-(15) is rho (m/k1) |eps_d'|^2 ~ 9e-3 /s (period 10 s), so with gamma1 = 1/400 the time constant of b~ is
-about 5e4 s (the paper's fig. 4 cannot come from these units). Nothing in the derivation is
-missing: A, X, Y and (24) are exact (tests/uav/test_uav_terms.py).
+``variant: paper`` - sec. IV-V as printed: k1 = 2.5, gamma1 = 1/400, gamma2 = 1/80, eq (26) with
++T'/T, the printed X, eps from eq (10), no observer, no gain step. What it does (measured in
+benchmarks/bench_uav.py, tables in benchmarks/out/uav_tables.md): from the sec. V start
+(5, 4, 12), 9 m from the circle, the first stage asks V^v = b^ k1/m delta1 ~ 20 m/s and the
+attitude loop tilts the body past 90 deg within 0.8 s: the world halts the flipped vehicle (the
+target has left the image at 0.3 s; with an unbounded image it flips at 0.7 s). k1 = 2.5 is
+infeasible from that start whatever the other settings; k1 = 1 with the derived X completes.
+Started within about 1 m of the circle the printed law tracks it with a standing 9 cm error and
+rho^ -> 1/3 (0.4 %), but b^ stays at 4: near the path delta1 ~ (m/k1) rho b~ w, so (15) gives
+b~' = -gamma1 (m/k1) rho |eps_d'|^2 b~, a time constant of 4.6e4 s with gamma1 = 1/400 (the
+measured drift matches it, from above and from below; a transient only adds gamma1 k1/m
+|delta1|^2 >= 0). Reading the gains as 400 and 80, or raising them from t = 0, flips the vehicle.
+Nothing in the derivation is missing: A, X, Y and (24) are exact (tests/uav/test_uav_terms.py).
 
-``variant: corrected`` (the scenario's default, reported beside the faithful one): eq (26) with
--T'/T; k1 = 1.0 (set in the scenario: T stays > 0 in the transient); once |delta1| first falls
-below ``boost_below`` the adaptation gains step up to ``gamma1_boost``, ``gamma2_boost``.
-A gain that only increases keeps S3 of (23) non-increasing (d/dt of rho b~^2 / (2 gamma1) gains
-a term -rho b~^2 gamma1' / (2 gamma1^2) <= 0), so (24) still holds.
-``omega_v_feedforward: true`` (scenario default) adds Omega^v' to (26), by a backward difference
-of Omega^v over the control period: then d/dt delta4 = -k4 delta4 exactly. Without it (the
-paper's "high gain" neglect, with k4 = 2.5 not high) Omega^v' keeps forcing delta4 along the
-circle and the estimates settle about 3 % off (rho^ 0.343, b^ 2.91); with it they converge
-(errors < 0.1 % at 100 s) and the tracking error falls below 1 mm.
+``variant: default`` - what the project changes, each measured by putting it back alone:
+k1 = 1.0 (T > 0 and the tilt below 90 deg in the transient); once |delta1| first falls below
+``boost_below`` the adaptation gains step up to 8 and 0.1 (without: b^ stays 4, 19 cm standing
+error); a gain that only increases keeps S3 of (23) non-increasing (d/dt of rho b~^2 /
+(2 gamma1) gains a term -rho b~^2 gamma1' / (2 gamma1^2) <= 0), so (24) still holds; eq (26)
+with -T'/T (the derivation; no measurable effect here, T' ~ 0 on a level circle); Omega^v' fed
+forward in (26) by a backward difference over the control period, so d/dt delta4 = -k4 delta4
+exactly (without: the estimates settle 3.5-4.7 % off); the derived X (the printed one flips the
+vehicle at 5.7 s); eps from the image with the INS attitude (``epsilon_known_attitude``: 3
+unknowns instead of the homography's 8, the attitude eq (10) already takes from the INS; at 1 px
+2.6x less depth noise); and an observer of eps on the kinematics (12) with the INS Omega and V,
+gain L = 2/s, so the per-frame noise no longer biases b^' = gamma1 delta1^T w upwards (a
+gamma1 k1/m |noise|^2 term). With no noise the default reaches errors below 0.1 % and 1 mm.
 """
 
 from __future__ import annotations
@@ -94,6 +105,7 @@ from agents.servo.uav_homography_errors import (
     M_DOWN,
     calibrated,
     epsilon_eq10,
+    epsilon_known_attitude,
     euclidean_homography,
     framework_to_paper,
     match_to_reference,
@@ -172,11 +184,31 @@ def backstepping(R: np.ndarray, Omega: np.ndarray, V: np.ndarray, T: float, eps:
 def omega_rate(Omega: np.ndarray, omega_v: np.ndarray, T: float, T_dot: float, k4: float, k5: float,
                sign: float = 1.0, omega_v_dot: np.ndarray | None = None) -> np.ndarray:
     """Eqs (26) and (28): Omega' with (-k4 + sign T'/T)(Omega - Omega^v) on axes 1, 2 (printed
-    sign = +1, corrected = -1), -k5 Omega_3 on axis 3, plus Omega^v' when given."""
+    sign = +1, default = -1), -k5 Omega_3 on axis 3, plus Omega^v' when given."""
     out = (-k4 + sign * T_dot / T) * (Omega - omega_v)
     if omega_v_dot is not None:
         out = out + omega_v_dot
     out[2] = -k5 * Omega[2]
+    return out
+
+
+#: The two named variants (module docstring): every setting of the law, as printed in sec. IV-V
+#: (``paper``) and as the project runs it (``default``); benchmarks/bench_uav.py measures each
+#: difference (benchmarks/out/uav_tables.md). A Params field that is not None overrides its variant's value.
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"k1": 2.5, "k2": 1.2, "k3": 2.0, "k4": 2.5, "k5": 1.0, "gamma1": 1.0 / 400.0, "gamma2": 1.0 / 80.0,
+              "gamma1_boost": 1.0 / 400.0, "gamma2_boost": 1.0 / 80.0, "eq26_sign": 1, "omega_v_feedforward": False,
+              "x_term": "printed", "eps_estimate": "eq10", "eps_filter": 0.0},
+    "default": {"k1": 1.0, "k2": 1.2, "k3": 2.0, "k4": 2.5, "k5": 1.0, "gamma1": 1.0 / 400.0, "gamma2": 1.0 / 80.0,
+                "gamma1_boost": 8.0, "gamma2_boost": 0.1, "eq26_sign": -1, "omega_v_feedforward": True,
+                "x_term": "derived", "eps_estimate": "attitude", "eps_filter": 2.0},
+}
+
+
+def resolve(params) -> dict[str, object]:
+    """The law's settings: the variant's values, overridden by the Params fields given (not None)."""
+    out = dict(VARIANTS[params.variant])
+    out.update({k: getattr(params, k) for k in out if getattr(params, k) is not None})
     return out
 
 
@@ -186,24 +218,27 @@ class UavAdaptiveTracking(Behaviour):
     name = "uav_adaptive"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        k1: float = 2.5
-        k2: float = 1.2
-        k3: float = 2.0
-        k4: float = 2.5
-        k5: float = 1.0
-        gamma1: PosFloat = 1.0 / 400.0
-        gamma2: PosFloat = 1.0 / 80.0
+        variant: Literal["paper", "default"] = "default"  # presets: VARIANTS; a field given here overrides
+        k1: float | None = None
+        k2: float | None = None
+        k3: float | None = None
+        k4: float | None = None
+        k5: float | None = None
+        gamma1: Annotated[float, msgspec.Meta(gt=0)] | None = None
+        gamma2: Annotated[float, msgspec.Meta(gt=0)] | None = None
+        gamma1_boost: Annotated[float, msgspec.Meta(gt=0)] | None = None  # gamma1 once |delta1| < boost_below
+        gamma2_boost: Annotated[float, msgspec.Meta(gt=0)] | None = None  # gamma2 once |delta1| < boost_below
+        boost_below: PosFloat = 0.05
+        eq26_sign: Literal[1, -1] | None = None  # s in (-k4 + s T'/T) of eq (26): +1 printed
+        omega_v_feedforward: bool | None = None  # add Omega^v' (backward difference over dt), neglected in (26)
+        x_term: Literal["derived", "printed"] | None = None  # X of the appendix
+        eps_estimate: Literal["eq10", "attitude"] | None = None  # eps from eq (10), or with the INS attitude
+        eps_filter: Annotated[float, msgspec.Meta(ge=0)] | None = None  # L (1/s) of the eps observer, 0: none
         rho_hat0: PosFloat = 0.25
         b_hat0: float = 0.0  # 0: 1 / rho_hat0, as in sec. V
         period: PosFloat = 10.0  # duration of the desired image sequence (one turn), s
         harmonics: Annotated[int, msgspec.Meta(ge=1)] = 2
         reference_yaw: float = 0.0  # heading of F* (known with the reference image)
-        variant: Literal["paper", "corrected"] = "paper"
-        gamma1_boost: PosFloat = 8.0  # corrected: gamma1 once |delta1| < boost_below
-        gamma2_boost: PosFloat = 0.1  # corrected: gamma2 once |delta1| < boost_below
-        boost_below: PosFloat = 0.05
-        x_term: Literal["derived", "printed"] = "derived"
-        omega_v_feedforward: bool = False  # add Omega^v' (backward difference over dt), neglected in (26)
         camera: str = "camera"
         imu: str = "imu"
 
@@ -219,13 +254,15 @@ class UavAdaptiveTracking(Behaviour):
         if spec.sensors[p.camera].get("mount", {}).get("look") != "down":
             raise ValueError(f"{spec.id}: sensors.{p.camera}.mount.look must be 'down' (the paper's camera frame)")
         self.m, self.g = float(body["mass"]), float(body["gravity"])
-        check_stability(p.k1, p.k2, p.k3, p.k4, p.k5, self.m)
+        c = self.cfg = resolve(p)
+        check_stability(c["k1"], c["k2"], c["k3"], c["k4"], c["k5"], self.m)
         Ib = np.asarray(body["inertia"], float)
         self.I = M_DOWN.T @ np.diag(Ib) @ M_DOWN  # inertia in the paper's body axes
         self.Tdot_max = float(body["thrust_rate_max"])
-        self.gains = Gains(p.k1, p.k2, p.k3, self.m, self.g, p.gamma1, p.gamma2, p.x_term)
-        self.gains_boosted = Gains(p.k1, p.k2, p.k3, self.m, self.g, max(p.gamma1, p.gamma1_boost),
-                                   max(p.gamma2, p.gamma2_boost), p.x_term)
+        self.gains = Gains(c["k1"], c["k2"], c["k3"], self.m, self.g, c["gamma1"], c["gamma2"], c["x_term"])
+        self.boost = c["gamma1_boost"] > c["gamma1"] or c["gamma2_boost"] > c["gamma2"]
+        self.gains_boosted = Gains(c["k1"], c["k2"], c["k3"], self.m, self.g, max(c["gamma1"], c["gamma1_boost"]),
+                                   max(c["gamma2"], c["gamma2_boost"]), c["x_term"])
         views = spec.goal_views
         if spec.reference_view is None:
             raise ValueError(f"{spec.id}: uav_adaptive needs the reference image at F*: goal.reference: [x, y, z, yaw]")
@@ -249,14 +286,19 @@ class UavAdaptiveTracking(Behaviour):
         self.T = self.m * self.g  # starts hovering (sec. V)
         self.boosted = self._announced = False
         self.omega_v_prev: np.ndarray | None = None
+        self.eps_hat: np.ndarray | None = None  # the eps observer's state (eps_filter > 0)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (Omega, V) of the previous step
 
     def _epsilon(self, cam, R: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
-        """eps of eq (10) (or (11) with R = R_d = I) from one image; (None, idx) below 4 matches."""
+        """eps of eq (10) (or (11) with R = R_d = I) from one image, or with the attitude R
+        (``eps_estimate: attitude``); (None, idx) below 4 matches."""
         idx = match_to_reference(np.asarray(cam.desc), self.desc_ref)
         ok = idx >= 0
         if ok.sum() < 4:
             return None, idx
         p_cur = calibrated(np.asarray(cam.uv)[idx[ok]], cam.K)
+        if self.cfg["eps_estimate"] == "attitude":
+            return epsilon_known_attitude(p_cur, self.p_ref[ok], R), idx
         try:
             H = euclidean_homography(self.p_ref[ok], p_cur)
         except ValueError:  # e.g. the 4 points left include 3 collinear ones
@@ -264,23 +306,39 @@ class UavAdaptiveTracking(Behaviour):
         eps, _r = epsilon_eq10(H, p_cur, self.p_ref[ok], R)
         return eps, idx
 
+    def _observe(self, eps: np.ndarray | None, Om: np.ndarray, V: np.ndarray, dt: float) -> np.ndarray | None:
+        """The eps the law uses: the measurement, or with ``eps_filter`` L > 0 the observer of eq (12)
+        eps_hat' = -Omega x eps_hat - rho_hat V + L (eps - eps_hat) (INS Omega, V; predicted over
+        the control period, then corrected by 1 - exp(-L dt) of the innovation)."""
+        L = self.cfg["eps_filter"]
+        if L <= 0:
+            return eps
+        if self.eps_hat is not None and self._last is not None:
+            Om0, V0 = self._last
+            self.eps_hat = self.eps_hat + dt * (-np.cross(Om0, self.eps_hat) - self.rho_hat * V0)
+        self._last = (Om, V)
+        if eps is not None:
+            self.eps_hat = eps if self.eps_hat is None else self.eps_hat + (1.0 - np.exp(-L * dt)) * (eps - self.eps_hat)
+        return self.eps_hat
+
     def desired_pixels(self, eps_d: np.ndarray, K: np.ndarray) -> np.ndarray:
         """Desired image points: p_d ~ H_d p* with H_d = I + eps_d n*^T (R_d = I, eps_d = t_d / d*)."""
         q = self.p_ref @ (np.eye(3) + np.outer(eps_d, E3)).T @ K.T
         return q[:, :2] / q[:, 2:3]
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
-        p, dt = self.params, self.spec.dt
+        p, c, dt = self.params, self.cfg, self.spec.dt
         imu, cam = obs[p.imu], obs[p.camera]
         R, Om, V = framework_to_paper(imu.R, imu.omega, imu.velocity, p.reference_yaw)
-        eps, idx = self._epsilon(cam, R)
+        measured, idx = self._epsilon(cam, R)
+        eps = self._observe(measured, Om, V, dt)
         eps_d = self.desired.derivatives(obs.t)
         uv_log = np.full((len(self.p_ref), 2), np.nan)
         ok = idx >= 0
         uv_log[ok] = np.asarray(cam.uv)[idx[ok]]
-        if eps is None:  # fewer than 4 points: hover-hold (keep thrust, damp rates)
+        if measured is None:  # fewer than 4 points: hover-hold (keep thrust, damp rates)
             self.omega_v_prev = None
-            gamma = self.I @ (-p.k4 * Om) + np.cross(Om, self.I @ Om)
+            gamma = self.I @ (-c["k4"] * Om) + np.cross(Om, self.I @ Om)
             return Decision(action=np.concatenate([[0.0], paper_torque_to_framework(gamma)]),
                             events=[f"uav_adaptive: only {int(ok.sum())} target points seen at t={obs.t:.2f}"],
                             info={**self._info(self.rho_hat, self.b_hat, np.full(3, np.nan), np.full(3, np.nan), uv_log, cam.K, eps_d[0]),
@@ -289,17 +347,21 @@ class UavAdaptiveTracking(Behaviour):
             raise RuntimeError(f"eq (22) is singular: thrust T = {self.T:.3g} N <= 0 at t = {obs.t:.2f} s "
                                f"(the gains demand a downward acceleration above g)")
         d1 = float(np.linalg.norm(eps - R.T @ eps_d[0]))
-        if p.variant == "corrected" and not self.boosted and d1 < p.boost_below:
+        if self.boost and not self.boosted and d1 < p.boost_below:
             self.boosted = True  # gamma only increases: S3 of (23) stays non-increasing
         gains = self.gains_boosted if self.boosted else self.gains
-        q = backstepping(R, Om, V, self.T, eps, eps_d, self.b_hat, self.rho_hat, gains)
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            try:
+                q = backstepping(R, Om, V, self.T, eps, eps_d, self.b_hat, self.rho_hat, gains)
+            except FloatingPointError as e:
+                raise RuntimeError(f"the law's terms overflow at t = {obs.t:.2f} s ({e}; b_hat = {self.b_hat:.3g}, "
+                                   f"rho_hat = {self.rho_hat:.3g}, |V| = {np.linalg.norm(V):.3g} m/s)") from None
         T_dot = float(np.clip(q["T_dot"], -self.Tdot_max, self.Tdot_max))
-        sign = 1.0 if p.variant == "paper" else -1.0
         ov_dot = None
-        if p.omega_v_feedforward and self.omega_v_prev is not None:
+        if c["omega_v_feedforward"] and self.omega_v_prev is not None:
             ov_dot = (q["omega_v"] - self.omega_v_prev) / dt
         self.omega_v_prev = q["omega_v"]
-        om_dot = omega_rate(Om, q["omega_v"], self.T, T_dot, p.k4, p.k5, sign, ov_dot)
+        om_dot = omega_rate(Om, q["omega_v"], self.T, T_dot, c["k4"], c["k5"], float(c["eq26_sign"]), ov_dot)
         gamma = self.I @ om_dot + np.cross(Om, self.I @ Om)  # (27)
         info = self._info(self.rho_hat, self.b_hat, q["delta1"], eps, uv_log, cam.K, eps_d[0])
         info["thrust"] = float(self.T)

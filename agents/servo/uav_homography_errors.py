@@ -111,6 +111,29 @@ def epsilon_eq10(H: np.ndarray, p_cur: np.ndarray, p_ref: np.ndarray, R: np.ndar
     return eps.mean(axis=0), r
 
 
+def epsilon_known_attitude(p_cur: np.ndarray, p_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """eps = t / d* from the points and the INS attitude R: H = R^T + eps n*^T (eq 8, n* = e3) has
+    only eps unknown, so p_i ~ R^T p*_i + eps is linear in eps. With q_i = R^T p*_i and the flat
+    projection p_i = (u_i, v_i, 1): eps_1 - u_i eps_3 = u_i q_i3 - q_i1, eps_2 - v_i eps_3 =
+    v_i q_i3 - q_i2 (2 rows a point, 3 unknowns), solved by least squares, then once more with
+    each point's rows divided by its depth ratio q_i3 + eps_3 (image-plane residuals).
+
+    The same eps as eq (10) on exact points (a test checks it); under pixel noise it fits 3
+    numbers instead of the 8 of the homography, so it is less noisy (the default variant's
+    estimator; eq (10) is the paper's).
+    """
+    q = np.asarray(p_ref, float) @ np.asarray(R, float)  # rows R^T p*_i
+    u, v = p_cur[:, 0] / p_cur[:, 2], p_cur[:, 1] / p_cur[:, 2]
+    n = len(q)
+    A = np.zeros((2 * n, 3))
+    A[:n, 0], A[:n, 2] = 1.0, -u
+    A[n:, 1], A[n:, 2] = 1.0, -v
+    b = np.concatenate([u * q[:, 2] - q[:, 0], v * q[:, 2] - q[:, 1]])
+    eps = np.linalg.lstsq(A, b, rcond=None)[0]
+    w = 1.0 / np.tile(np.maximum(q[:, 2] + eps[2], 1e-6), 2)
+    return np.linalg.lstsq(A * w[:, None], b * w, rcond=None)[0]
+
+
 def match_to_reference(desc: np.ndarray, desc_ref: np.ndarray, max_ratio: float = 0.8) -> np.ndarray:
     """For each reference point, the index of its mutual nearest neighbour in ``desc`` or -1.
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import msgspec
 import numpy as np
 
+from agents.servo.uav_adaptive import UavAdaptiveTracking
 from agents.servo.uav_homography_errors import DesiredErrorModel
 from swarm.metrics import MetricContext, metric
 
@@ -19,13 +21,14 @@ BEHAVIOUR = "uav_adaptive"
 
 
 class UavReference:
-    """Desired world positions over time and the true b, rho of one uav_adaptive group."""
+    """Desired world positions over time and the true b, rho of one uav_adaptive group (its
+    ``period`` and ``harmonics`` as the behaviour reads them, defaults included)."""
 
     def __init__(self, group: Any, landmark_points: np.ndarray) -> None:
         path = np.asarray(group.goal.path, float)
-        params = group.params
-        self.period = float(params.get("period", 20.0))
-        self.model = DesiredErrorModel(path[:, :3], self.period, int(params.get("harmonics", 2)))
+        params = msgspec.convert(group.params, UavAdaptiveTracking.Params)
+        self.period = float(params.period)
+        self.model = DesiredErrorModel(path[:, :3], self.period, params.harmonics)
         self.reference = np.asarray(group.goal.reference, float)[:3]
         self.b = float(self.reference[2] - np.mean(np.asarray(landmark_points)[:, 2]))
         self.rho = 1.0 / self.b

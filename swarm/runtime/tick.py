@@ -132,7 +132,6 @@ class Simulation:
         # agents whose actions come from outside (the PettingZoo env's learners): their behaviour
         # may fail without taking their body out of the run (``behaviour_errors`` says why)
         self.learners = frozenset(learners)
-        self.behaviour_errors: dict[int, str] = {}
         self.k = 0
         self.started = False
 
@@ -156,6 +155,7 @@ class Simulation:
             self.executor = make_executor(sc.sim.executor, **opts)
         self.executor.start(self.specs, sc.seed)
         self.active = np.ones(len(self.ids), dtype=bool)
+        self.behaviour_errors: dict[int, str] = {}
         self.actions = [a for g, u in zip(self.world.groups, self.world.last_actions) for a in u]
         self.scratch: dict[str, Any] = {}
         self.k = 0

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from agents.servo.uav_homography_errors import (
-    DesiredErrorModel, calibrated, epsilon_eq10, euclidean_homography, framework_to_paper,
+    DesiredErrorModel, calibrated, epsilon_eq10, epsilon_known_attitude, euclidean_homography, framework_to_paper,
     match_to_reference, paper_position,
 )
 from swarm.sensing.pinhole import MOUNTS, intrinsics, project
@@ -92,3 +92,32 @@ def test_matching_by_descriptor_recovers_the_permutation():
     idx = match_to_reference(d[perm] + 0.01 * rng.standard_normal((5, 32)), d)
     assert np.array_equal(perm[idx], np.arange(5))
     assert np.all(match_to_reference(d[:0], d) == -1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(4, 12), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-3, 3))
+def test_eps_with_the_ins_attitude_is_eq10_on_exact_points(x, y, z, roll, pitch, yaw):
+    Rb = rpy_to_R(np.array([roll, pitch, yaw]))
+    p_cur = calibrated(image(np.array([x, y, z]), Rb), K)
+    R, _, _ = framework_to_paper(Rb, np.zeros(3), np.zeros(3))
+    t = -R.T @ paper_position(np.array([x, y, z]), REF)
+    assert np.allclose(epsilon_known_attitude(p_cur, P_REF, R), t / 3.0, atol=1e-9)
+
+
+def test_eps_with_the_ins_attitude_is_less_noisy_and_less_biased_than_eq10():
+    """1 px white noise at 5 m above the target (the circle's height): the 3-parameter fit against
+    the 8-parameter homography of eq (10), over 1000 draws (measured: depth std 0.019 vs 0.052,
+    bias 0.0025 vs 0.022 in eps units)."""
+    rng = np.random.default_rng(0)
+    pos, Rb = np.array([0.7, 0.3, 5.0]), rpy_to_R(np.array([0.05, -0.03, 0.2]))
+    R, _, _ = framework_to_paper(Rb, np.zeros(3), np.zeros(3))
+    t = -R.T @ paper_position(pos, REF)
+    uv = image(pos, Rb)
+    e10, att = [], []
+    for _ in range(1000):
+        pc = calibrated(uv + rng.normal(0.0, 1.0, uv.shape), K)
+        e10.append(epsilon_eq10(euclidean_homography(P_REF, pc), pc, P_REF, R)[0] - t / 3)
+        att.append(epsilon_known_attitude(pc, P_REF, R) - t / 3)
+    e10, att = np.array(e10), np.array(att)
+    assert np.all(att.std(0) < 0.7 * e10.std(0)) and att.std(0)[2] < 0.45 * e10.std(0)[2]
+    assert abs(att.mean(0)[2]) < 0.2 * abs(e10.mean(0)[2])

@@ -1,6 +1,10 @@
 """Figures of seed 001 (sec. V) for ``uav_adaptive`` runs: fig. 2 (3D path and the desired
-circle), fig. 3 (image trajectories of the five points and their desired circles), fig. 4/5
-(rho_hat and b_hat over time with the true values)."""
+path), fig. 3 (image trajectories of the five points and their desired ones), fig. 4/5 (rho_hat
+and b_hat over time with the true values).
+
+The desired path and the true rho = 1/d*, b = d* are those of the metrics (swarm/metrics/uav.py,
+``UavReference``): F* is the scenario's ``goal.reference``, the target plane its landmarks.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +13,57 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from swarm import config
+from swarm.metrics.uav import UavReference, uav_groups
 from swarm.runtime.runlog import RunData
 from swarm.viz.plots import figure_for, pyplot
 
 
-def _uav_groups(run: RunData) -> list[tuple[dict, dict]]:
-    cfg = yaml.safe_load((run.folder / "config.yaml").read_text())
+def references(run: RunData) -> list[tuple[dict, UavReference, np.ndarray]]:
+    """(meta group, UavReference, target points) of every uav_adaptive group of a run, from its
+    resolved config (the world built as the run built it)."""
+    from swarm.runtime.tick import build_world
+
+    sc = config.validate(yaml.safe_load((run.folder / "config.yaml").read_text()))
+    points = build_world(sc).landmarks.points
     metas = {g["name"]: g for g in run.meta["groups"]}
-    return [(g, metas[g["group"]]) for g in cfg["agents"] if g["behaviour"] == "uav_adaptive"]
+    return [(metas[g.group], UavReference(g, points), points) for _, g in uav_groups(sc)]
+
+
+def path_figure(plt, s: np.ndarray, meta: dict, ref: UavReference, points: np.ndarray):
+    """Fig. 2: the UAVs' positions and one period of the desired path."""
+    fig = plt.figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    for j in range(meta["count"]):
+        ax.plot(s[:, j, 0], s[:, j, 1], s[:, j, 2], lw=1.2, label=f"{meta['name']}_{j}")
+        ax.scatter(*s[0, j, :3], marker="o", s=20)
+    want = np.stack([ref.position(t) for t in np.linspace(0.0, ref.period, 200)])
+    ax.plot(want[:, 0], want[:, 1], want[:, 2], "k--", lw=1, label="desired path")
+    if len(points):
+        ax.scatter(points[:, 0], points[:, 1], points[:, 2], c="r", s=12, label="target points")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("fig. 2: position of the UAV")
+    ax.legend(loc="upper left", fontsize=7)
+    return fig
+
+
+def estimates_figure(plt, t: np.ndarray, rho_hat: np.ndarray, b_hat: np.ndarray, ref: UavReference):
+    """Fig. 4/5: rho_hat and b_hat (columns: agents) with the true rho = 1/d* and b = d*."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for c in range(rho_hat.shape[1]):
+        axes[0].plot(t, rho_hat[:, c], "--", label="rho_hat")
+        axes[1].plot(t, b_hat[:, c], label="b_hat")
+    axes[0].axhline(ref.rho, color="k", lw=0.8, label=f"rho = {ref.rho:.4g}")
+    axes[1].axhline(ref.b, color="k", lw=0.8, label=f"b = {ref.b:.4g}")
+    for ax, name in zip(axes, ("rho", "b")):
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title("fig. 4/5: adaptive estimates")
+    return fig
 
 
 @figure_for("uav_adaptive")
@@ -24,36 +71,8 @@ def uav_figures(run: RunData, out: Path) -> list[Path]:
     plt = pyplot()
     paths = []
     t = run["t"]
-    for cfg, meta in _uav_groups(run):
-        s = run.states(meta["name"])
-        path = np.asarray(cfg["goal"]["path"], float)  # pose 0: F*, poses 1..: the desired path
-        cfg_all = yaml.safe_load((run.folder / "config.yaml").read_text())
-        pts = [p for blk in cfg_all["world"]["landmarks"] for p in blk.get("points", [])]
-        b_true = float(path[0, 2] - (np.mean(np.asarray(pts)[:, 2]) if pts else 0.0))  # b = d*
-        a = np.linspace(0, 2 * np.pi, 200)
-        centre = path[1:, :3].mean(axis=0)
-        radius = float(np.mean(np.linalg.norm(path[1:, :2] - centre[:2], axis=1)))
-
-        fig = plt.figure(figsize=(6.5, 5.5))
-        ax = fig.add_subplot(projection="3d")
-        for j in range(meta["count"]):
-            ax.plot(s[:, j, 0], s[:, j, 1], s[:, j, 2], lw=1.2, label=f"{meta['name']}_{j}")
-            ax.scatter(*s[0, j, :3], marker="o", s=20)
-        ax.plot(centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a), np.full_like(a, centre[2]),
-                "k--", lw=1, label="desired circle")
-        if pts:
-            P = np.asarray(pts)
-            ax.scatter(P[:, 0], P[:, 1], P[:, 2], c="r", s=12, label="target points")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
-        ax.set_title("fig. 2: position of the UAV")
-        ax.legend(loc="upper left", fontsize=7)
-        p = out / f"uav_path3d_{meta['name']}.png"
-        fig.savefig(p, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        paths.append(p)
-
+    for meta, ref, points in references(run):
+        figs = [("uav_path3d", path_figure(plt, run.states(meta["name"]), meta, ref, points))]
         cols = [meta["offset"] + j for j in range(meta["count"])]
         if "info_uv" in run.arrays:
             uv, uvd = run["info_uv"][:, cols[0]], run["info_uv_desired"][:, cols[0]]
@@ -69,25 +88,11 @@ def uav_figures(run: RunData, out: Path) -> list[Path]:
             ax.set_ylabel("v [px]")
             ax.set_title("fig. 3: image points (solid) and desired points (dashed)")
             ax.grid(alpha=0.3)
-            p = out / f"uav_image_{meta['name']}.png"
-            fig.savefig(p, dpi=110, bbox_inches="tight")
-            plt.close(fig)
-            paths.append(p)
-
+            figs.append(("uav_image", fig))
         if "info_rho_hat" in run.arrays:
-            fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-            for c in cols:
-                axes[0].plot(t, run["info_rho_hat"][:, c], "--", label="rho_hat")
-                axes[1].plot(t, run["info_b_hat"][:, c], label="b_hat")
-            axes[0].axhline(1.0 / b_true, color="k", lw=0.8, label=f"rho = {1.0 / b_true:.3g}")
-            axes[1].axhline(b_true, color="k", lw=0.8, label=f"b = {b_true:.3g}")
-            for ax, name in zip(axes, ("rho", "b")):
-                ax.set_ylabel(name)
-                ax.grid(alpha=0.3)
-                ax.legend(fontsize=8)
-            axes[1].set_xlabel("t [s]")
-            axes[0].set_title("fig. 4/5: adaptive estimates")
-            p = out / f"uav_estimates_{meta['name']}.png"
+            figs.append(("uav_estimates", estimates_figure(plt, t, run["info_rho_hat"][:, cols], run["info_b_hat"][:, cols], ref)))
+        for name, fig in figs:
+            p = out / f"{name}_{meta['name']}.png"
             fig.savefig(p, dpi=110, bbox_inches="tight")
             plt.close(fig)
             paths.append(p)
