@@ -169,10 +169,10 @@ class ObservationLayout:
         return enc
 
     def encode(self, obs: Observation, inbox: list[Message], goal_view: dict | None) -> np.ndarray:
-        out = np.zeros(self.size, dtype=np.float32)
+        out = np.zeros(self.size)
         for b, enc in zip(self.blocks, self._encoders):
             out[b.start:b.stop] = enc(obs, inbox, goal_view)
-        return np.clip(out, self.low, self.high)
+        return np.clip(out, self.low, self.high).astype(np.float32)  # clipped before the cast: no overflow
 
     def table(self) -> str:
         rows = [f"| {b.start}-{b.stop - 1} | {b.name} | {b.meaning} | {b.units} |" for b in self.blocks]

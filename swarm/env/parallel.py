@@ -219,7 +219,8 @@ class SwarmParallelEnv(ParallelEnv):
         if d is None:
             return None
         space = self._act_spaces[agent]
-        return np.clip(np.asarray(d.action, dtype=np.float32), space.low, space.high)
+        a = np.nan_to_num(np.asarray(d.action, dtype=np.float64))  # NaN reads as 0, as the body reads it
+        return np.clip(a, space.low, space.high).astype(np.float32)
 
     def render(self):
         if self.render_mode is None:

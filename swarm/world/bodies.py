@@ -87,14 +87,13 @@ class BodyModel:
         all are valid (the common answer, kept cheap). Here: a non-finite state, and a body that
         flies (not ``planar``) with its position below ``ground`` (None: no ground)."""
         finite = np.isfinite(x).all(axis=1)
-        below = None if self.planar or ground is None else self.position(np.where(finite[:, None], x, 0.0))[:, 2] < ground
-        if finite.all() and (below is None or not below.any()):
+        z = None if self.planar or ground is None else self.position(np.where(finite[:, None], x, 0.0))[:, 2]
+        below = np.zeros(len(x), bool) if z is None else z < ground
+        if finite.all() and not below.any():
             return None
         why = np.full(len(x), "", dtype=object)
-        if below is not None:
-            z = self.position(np.where(finite[:, None], x, 0.0))[:, 2]
-            for i in np.flatnonzero(below):
-                why[i] = f"below the ground (z = {z[i]:.3f} m < {ground:g} m)"
+        for i in np.flatnonzero(below):
+            why[i] = f"below the ground (z = {z[i]:.3f} m < {ground:g} m)"
         why[~finite] = "non-finite state"
         return why
 
@@ -250,10 +249,10 @@ class Quadrotor(BodyModel):
         I Omega_dot = -Omega x I Omega + Gamma        (4)
 
     ``input: thrust`` takes action (T, Gamma_x, Gamma_y, Gamma_z); ``input: thrust_rate`` takes
-    (T_dot, Gamma) and integrates T, held in [0, thrust_max] (the paper's eq (21) controls the thrust
-rate; rotors cannot push down). Integration is
-    RK4 on (xi, V, R, Omega, T) with R re-orthonormalised (polar decomposition) after every step,
-    so R stays on SO(3) without drift. Init pose: (x, y, z, yaw).
+    (T_dot, Gamma) and integrates T, held in [0, thrust_max] (the paper's eq (21) controls the
+    thrust rate; rotors cannot push down). Integration is RK4 on (xi, V, R, Omega, T) with R
+    re-orthonormalised (polar decomposition) after every step, so R stays on SO(3) without drift.
+    Init pose: (x, y, z, yaw).
     """
 
     kind = "quadrotor"
