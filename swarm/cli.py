@@ -79,7 +79,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from swarm.config import ConfigError
     from swarm.metrics import METRICS
     from swarm.report import plural, summary_table
-    from swarm.runtime.runlog import RunFolderError, RunLog, claim_run_folder, new_run_folder
+    from swarm.runtime.runlog import RunFolderError, RunLog, RunLogError, claim_run_folder, new_run_folder
     from swarm.runtime.executors import AgentStartError
     from swarm.runtime.tick import AgentFailed, Simulation
 
@@ -90,6 +90,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         except ImportError:
             raise UserError("--executor ray needs Ray: pip install -e '.[ray]' in a checkout "
                             "(pip install 'swarm-vision[ray]' from a wheel)") from None
+    viewer = None
+    if getattr(args, "view", False):  # before the run folder: a viewer that cannot serve stops here
+        try:
+            from swarm.viz.live import LiveViewer
+        except ImportError as e:
+            raise UserError(f"--view: the live viewer is not available ({e})") from None
+        viewer = LiveViewer(host=args.host, port=args.port, hold=not args.no_hold)
     # one folder, one run: a default folder is new (unique even for runs started at once); an
     # --out folder that already holds a run is refused, never mixed into or silently replaced
     try:
@@ -102,15 +109,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as e:
         raise UserError(f"run folder: {e}") from None
     log = RunLog(out, sc.record.every, sc.record.flush_every, sc.record.info)
-    observers = [log]
-    viewer = None
-    if getattr(args, "view", False):
-        try:
-            from swarm.viz.live import LiveViewer
-        except ImportError as e:
-            raise UserError(f"--view: the live viewer is not available ({e})") from None
-        viewer = LiveViewer(host=args.host, port=args.port)
-        observers.append(viewer)
+    observers = [log] + ([viewer] if viewer is not None else [])
     sim = Simulation(sc, observers=observers)
     bar = None
     if not args.quiet:
@@ -132,8 +131,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     except AgentFailed as e:
         print(f"swarm: agent failure: {e}", file=sys.stderr)
         code = 1
+    except RunLogError as e:  # a full disk, a folder gone: the complete chunks stay readable
+        print(f"swarm: error: {e}", file=sys.stderr)
+        code = 1
     except KeyboardInterrupt:
-        print(f"\nswarm: interrupted; the run log so far is in {out}", file=sys.stderr)
+        started = (out / "meta.json").exists()
+        print(f"\nswarm: interrupted; " + (f"the run log so far is in {out}" if started else "the run had not started"),
+              file=sys.stderr)
+        if not started and not args.out and not any(out.iterdir()):
+            out.rmdir()  # the default folder made for a run that never started
         code = 130
     finally:
         if bar is not None:
@@ -151,24 +157,45 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run log: {out}")
         if code == 0 and args.require_goal and not verdict.met:
             code = 3
+    if viewer is not None and viewer.holds and code != 130:
+        print(f"live view: the run has ended; {viewer.url} stays up until Ctrl-C (--no-hold: exit at the end)", flush=True)
+        viewer.hold()
+    if viewer is not None:
+        viewer.shutdown()
     return code
+
+
+def _checked_run(path: str, rows: bool):
+    """The run folder at ``path``, checked whole (runlog.check_run_folder): a damaged or missing
+    file is a one-line UserError naming it; ``rows``: at least one complete chunk is needed."""
+    from swarm.runtime.runlog import RunDamaged, check_run_folder
+
+    try:
+        run = check_run_folder(path)
+    except (RunDamaged, FileNotFoundError) as e:
+        raise UserError(str(e)) from None
+    if rows and not len(run.arrays.get("k", ())):
+        raise UserError(f"{path}: the run log has no complete chunk yet")
+    return run
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from swarm.viz.plots import plot_run
 
     folder = Path(args.run)
-    if not (folder / "meta.json").exists():
-        raise UserError(f"{folder}: not a run folder (no meta.json)")
-    for p in plot_run(folder, Path(args.out) if args.out else None):
+    _checked_run(args.run, rows=True)
+    try:
+        paths = plot_run(folder, Path(args.out) if args.out else None)
+    except OSError as e:
+        raise UserError(f"plots: cannot write {e.filename or args.out or folder / 'plots'} ({e.strerror or e})") from None
+    for p in paths:
         print(p)
     return 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     folder = Path(args.run)
-    if not (folder / "meta.json").exists():
-        raise UserError(f"{folder}: not a run folder (no meta.json)")
+    _checked_run(args.run, rows=args.view)
     try:
         from swarm.viz.replay import replay
     except ImportError as e:
@@ -220,6 +247,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--require-goal", action="store_true",
                    help="exit with code 3 when the scenario's goal is not met (default: exit 0 either way)")
     r.add_argument("--view", action="store_true", help="serve the live 3D view in the browser")
+    r.add_argument("--no-hold", action="store_true", help="with --view: close the view when the run ends "
+                   "(default: it stays up until Ctrl-C)")
     r.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
     r.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     r.add_argument("--address", help="Ray cluster address (with --executor ray)")
@@ -282,6 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         except OSError:
             pass
         return 0
+    except KeyboardInterrupt:  # before or after a run (a run reports its own Ctrl-C)
+        print("swarm: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ every executor.
 from __future__ import annotations
 
 import gc
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Protocol
 
@@ -40,7 +41,7 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
-from swarm.runtime.executors import Executor, make_executor
+from swarm.runtime.executors import Executor, RemoteExecutor, make_executor
 
 STREAM_INIT, STREAM_SENSING, STREAM_LINKS, STREAM_GOALS = 1, 2, 3, 4
 
@@ -136,6 +137,21 @@ def build_world(sc: Scenario) -> World:
                  last_actions=last)
 
 
+def action_problem(action: Any, body) -> str | None:
+    """What is wrong with an action for ``body`` (one line), or None when the body can take it:
+    ``body.action_dim`` finite numbers, as a flat sequence or array."""
+    want = f"a {body.kind} takes {body.action_dim} finite numbers ({', '.join(body.action_names)})"
+    try:
+        a = np.asarray(action, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return f"returned an action that is not numbers ({type(action).__name__}); {want}"
+    if a.shape != (body.action_dim,):
+        return f"returned an action of shape {np.shape(action)}; {want}"
+    if not all(map(math.isfinite, a.tolist())):
+        return f"returned a non-finite action {np.array2string(a, precision=3, threshold=8)}; {want}"
+    return None
+
+
 def goal_matrix(body, pose: list[float]) -> np.ndarray:
     return body.pose(body.initial_state(np.asarray([pose], dtype=float)))[0]
 
@@ -143,10 +159,14 @@ def goal_matrix(body, pose: list[float]) -> np.ndarray:
 class Simulation:
     """A scenario, ready to run: world, sensing, router, executor and observers."""
 
-    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None):
+    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None,
+                 learners: frozenset[int] = frozenset()):
         self.scenario = scenario
         self.executor = executor
         self.observers = list(observers or [])
+        # agents whose actions come from outside (the PettingZoo env's learners): their behaviour
+        # may fail without taking their body out of the run (``behaviour_errors`` says why)
+        self.learners = frozenset(learners)
         self.k = 0
         self.started = False
 
@@ -154,22 +174,27 @@ class Simulation:
     def reset(self) -> list[AgentSpec]:
         sc = self.scenario
         self.world = build_world(sc)
+        if self.executor is None:
+            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
+            if sc.sim.executor == "ray":
+                opts["agents_per_actor"] = sc.sim.agents_per_actor
+            self.executor = make_executor(sc.sim.executor, **opts)
+        # on the parallel executors images are rendered where the agents run (the same bytes)
+        self.deferred = isinstance(self.executor, RemoteExecutor) and sc.sim.render_in == "agents"
         self.sensing = Sensing(
             [{name: make_sensor(name, p) for name, p in g.sensors.items()} for g in sc.agents],
-            [g.oracle for g in sc.agents],
+            [g.oracle for g in sc.agents], deferred=self.deferred, dt=sc.sim.dt,
         )
         self.sensing_rng = stream(sc.seed, STREAM_SENSING)
         self.ids = self.world.ids
         self.link = LinkModel(sc.comms.range, sc.comms.loss, sc.comms.latency)
         self.router = Router(self.ids, self.link, stream(sc.seed, STREAM_LINKS))
         self.specs = self._specs()
-        if self.executor is None:
-            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
-            if sc.sim.executor == "ray":
-                opts["agents_per_actor"] = sc.sim.agents_per_actor
-            self.executor = make_executor(sc.sim.executor, **opts)
+        if isinstance(self.executor, RemoteExecutor):
+            self.executor.planes = list(sc.world.planes)
         self.executor.start(self.specs, sc.seed)
         self.active = np.ones(len(self.ids), dtype=bool)
+        self.behaviour_errors: dict[int, str] = {}
         self.actions = [a for g, u in zip(self.world.groups, self.world.last_actions) for a in u]
         self.scratch: dict[str, Any] = {}
         self.k = 0
@@ -237,21 +262,32 @@ class Simulation:
         """
         obs, truths = self.sensing.observe(self.world, self.sensing_rng)
         inbox = self.router.deliver(self.k)
-        self.executor.submit(obs, inbox)
+        if self.deferred:
+            self.executor.submit(obs, inbox, self.sensing.jobs(len(obs)))
+        else:
+            self.executor.submit(obs, inbox)
         graph = self.graph()
         decisions = self.executor.collect()
+        self._reject_invalid_actions(decisions)
         events = self._handle_failures()
         return Pending(self.k, graph, obs, inbox, truths, decisions, events)
 
     def finish(self, p: "Pending", actions: dict[int, np.ndarray] | None = None) -> StepResult:
         """Second half: send the outboxes, move the world (``actions`` replace the decisions'
-        actions of the agents they name: the PettingZoo env's learners), metrics, observers."""
+        actions of the agents they name: the PettingZoo env's learners), metrics, observers.
+        A body the world halts (it left its valid region, World.faults) stops its agent: an event,
+        and the run stops after recording it under ``on_agent_failure: stop`` (learners excepted)."""
         sc, k = self.scenario, p.k
         decisions = p.decisions
         links = self.router.send(k, p.graph, [d.outbox if d is not None else [] for d in decisions])
         self.actions = self._actions(decisions, actions or {})
+        before = self.world.faults
         self.world = self.world.step(self.actions, sc.sim.dt, sc.sim.substeps)
-        events = list(p.events)
+        halted = [i for i in self.world.faults if i not in before]
+        for i in halted:  # the body left its valid region: the agent stops with it
+            self.active[i] = False
+            self.executor.active[i] = False
+        events = list(p.events) + [(self.ids[i], f"body halted: {self.world.faults[i]}") for i in halted]
         for i, d in enumerate(decisions):
             if d is not None:
                 events.extend((self.ids[i], e) for e in d.events)
@@ -260,6 +296,9 @@ class Simulation:
         self.k += 1
         for o in self.observers:
             o.record(result)
+        stops = [i for i in halted if i not in self.learners]
+        if stops and sc.sim.on_agent_failure == "stop":
+            raise AgentFailed(f"agent {', '.join(self.ids[i] for i in stops)} halted at step {k}: {self.world.faults[stops[0]]}")
         return result
 
     def metrics(self, r: StepResult) -> dict[str, float]:
@@ -286,19 +325,36 @@ class Simulation:
                 out.append(a)
         return out
 
+    def _reject_invalid_actions(self, decisions: list[Decision | None]) -> None:
+        """An action the agent's body cannot take (not numbers, the wrong shape, NaN or inf) is
+        that agent's failure, like a raise in its step: the executor takes it out of the run and
+        ``sim.on_agent_failure`` decides the rest (its decision, outbox included, is dropped)."""
+        for g in self.world.groups:
+            for i in range(g.offset, g.offset + g.count):
+                d = decisions[i]
+                if d is not None:
+                    problem = action_problem(d.action, g.body)
+                    if problem is not None:
+                        self.executor.reject(i, problem)
+                        decisions[i] = None
+
     def _handle_failures(self) -> list[tuple[str, str]]:
-        events = []
+        events, stops = [], []
         for f in self.executor.failures:
-            self.active[f.index] = False
             events.append((f.agent, f"agent failed: {f.error.strip()}"))
-        if self.executor.failures and self.scenario.sim.on_agent_failure == "stop":
+            if f.index in self.learners:  # the learner keeps its body: only its behaviour is out
+                self.behaviour_errors[f.index] = f.error.strip().splitlines()[-1]
+                continue
+            self.active[f.index] = False
+            stops.append(f)
+        if stops and self.scenario.sim.on_agent_failure == "stop":
             for o in self.observers:
                 rec = getattr(o, "event", None)
                 if rec is not None:
                     for a, e in events:
                         rec(self.k, a, e)
-            names = ", ".join(f.agent for f in self.executor.failures)
-            last = self.executor.failures[0].error.strip().splitlines()[-1]
+            names = ", ".join(f.agent for f in stops)
+            last = stops[0].error.strip().splitlines()[-1]
             raise AgentFailed(f"agent {names} failed at step {self.k}: {last}")
         return events
 
@@ -328,8 +384,16 @@ class Simulation:
         return status
 
     def close(self, status: str = "closed") -> None:
+        """Stop the agents, then close every observer (each one even if another raised; the
+        first error is raised after: a run log that could not write its last chunk)."""
         if self.executor is not None:
             self.executor.close()
-        for o in self.observers:
-            o.close(status)
-        self.observers = []
+        observers, self.observers = self.observers, []
+        error = None
+        for o in observers:
+            try:
+                o.close(status)
+            except Exception as e:  # noqa: BLE001 - raised below, after the others closed
+                error = error or e
+        if error is not None:
+            raise error

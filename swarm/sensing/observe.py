@@ -7,29 +7,52 @@ from typing import Any
 import numpy as np
 
 from agents.observations import Observation
+from swarm.sensing.images import Images, RenderJob
 from swarm.sensing.sensors import Sensor
 from swarm.world.state import World
 
 
 class Sensing:
-    """The sensors of every group, in scenario order; ``sensors[g]`` maps name -> Sensor."""
+    """The sensors of every group, in scenario order; ``sensors[g]`` maps name -> Sensor.
 
-    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool]) -> None:
+    ``deferred``: images are rendered where each agent runs (swarm.sensing.images): readings come
+    without them, and :meth:`jobs` gives, after each ``observe``, what each agent renders.
+    """
+
+    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False, dt: float = 0.1) -> None:
         self.sensors = sensors
         self.oracle = oracle
+        self.images = Images(deferred)
+        self.dt = dt
+        self.frames: dict[tuple[int, str], list[tuple[Any, dict[str, Any]]]] = {}  # the last frame of each slow camera
+        for group in sensors:
+            for sensor in group.values():
+                sensor.images = self.images
+
+    def jobs(self, n: int) -> list[list[RenderJob]]:
+        """The render jobs of the last ``observe``, one list per agent (empty when not deferred)."""
+        taken = self.images.take()
+        return [taken.get(i, []) for i in range(n)]
 
     def observe(self, world: World, rng: np.random.Generator) -> tuple[list[Observation], list[dict[str, Any]]]:
         """Observations (what behaviours get) and truths (what the framework keeps), per agent."""
         n = world.n_agents
         readings: list[dict[str, Any]] = [{} for _ in range(n)]
         truths: list[dict[str, Any]] = [{} for _ in range(n)]
-        for g, x, sens in zip(world.groups, world.states, self.sensors):
+        for gi, (g, x, sens) in enumerate(zip(world.groups, world.states, self.sensors)):
             if not sens:
                 continue
             T = g.body.pose(x)
             idx = np.arange(g.offset, g.offset + g.count)
             for name, sensor in sens.items():
-                for i, (reading, truth) in zip(idx, sensor.observe(T, world, idx, rng, states=x, body=g.body)):
+                period = sensor.frame_period(self.dt)
+                if period == 1:
+                    got = sensor.observe(T, world, idx, rng, states=x, body=g.body)
+                elif world.k % period == 0 or (gi, name) not in self.frames:  # a new frame
+                    got = self.frames[(gi, name)] = sensor.observe(T, world, idx, rng, states=x, body=g.body)
+                else:  # between frames: the last one again, with its stamp (its images stay where they are)
+                    got = self.frames[(gi, name)]
+                for i, (reading, truth) in zip(idx, got):
                     readings[i][name] = reading
                     truths[i][name] = truth
         obs = []
