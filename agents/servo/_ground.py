@@ -142,13 +142,15 @@ class TargetSearch:
     starts at once; once rotating, within ``centre`` (the robot then hands over with the target
     centred). While features are matched the robot turns towards their
     centroid, w = -gain atan(u_c / ax) bounded by ``w`` (turning left moves the scene right in the
-    image), otherwise counter-clockwise at ``w``. After ``max_turn`` rad of rotation without
+    image), otherwise at ``w`` towards ``direction`` (a law that lost its target turns back towards
+    the side where it was last seen). After ``max_turn`` rad of rotation without
     success it stops and says so once ("cannot start"): the target is not to be seen from here.
     """
 
     def __init__(self, w: float, min_matches: int, centre: float, start: float | None = None, gain: float = 2.0,
-                 max_turn: float = 2.0 * np.pi + 0.5) -> None:
+                 max_turn: float = 2.0 * np.pi + 0.5, direction: float = 1.0) -> None:
         self.w, self.min_matches, self.centre, self.gain, self.max_turn = w, min_matches, centre, gain, max_turn
+        self.direction = 1.0 if direction >= 0 else -1.0   # the turn while nothing is matched (+1: left)
         self.start = centre if start is None else start
         self.turned = 0.0
         self.done = False
@@ -174,10 +176,40 @@ class TargetSearch:
         if len(x_cur):
             w = float(np.clip(-self.gain * np.arctan(float(np.mean(x_cur[:, 0])) / ax), -self.w, self.w))
         else:
-            w = self.w
+            w = self.direction * self.w
         first = self.turned == 0.0
         self.turned += abs(w) * dt
         return w, ([f"{who}: search: rotating to find the target at t={t:.2f}"] if first else [])
+
+
+def search_decision(search: TargetSearch, goal, cam, ratio: float, matcher, t: float, dt: float, who: str,
+                    modes: "ModeLog", info: dict, v_max: float, w_max: float):
+    """One step of ``search`` before a pinhole law starts: the Decision (v = 0, w of the search,
+    mode ``search``) while the target is not in view, None once it is (the law then starts from
+    this image). Imported lazily by the laws (agents.base.Decision)."""
+    from agents.base import Decision
+
+    _, xc = correspond(goal, cam, ratio, matcher)
+    w, events = search.step(centred_pixels(xc, cam.K), 0.5 * cam.size[0], float(cam.K[0, 0]), dt, t, who)
+    if search.done:
+        return None
+    events = modes.set("search", t) + events
+    info.update(mode=float(modes.code), v=0.0, w=w)
+    return Decision(action=clip_action(0.0, w, v_max, w_max), info=info, events=events)
+
+
+def epipolar_region(e32: float, half_width: float, frac: float, ax: float) -> str | None:
+    """Why an epipolar (FM) start cannot be served by a pinhole camera, or None.
+
+    Step 1 of the FM laws drives e_23 (the target's centre in the current image) along with
+    e_32 = -ax tan(psi) (the robot's centre in the target image, psi its bearing off the target's
+    axis); from a start with the target centred, e_23^d(0) = -e_32(0) (``initial_e23_desired``), so
+    the path needs the target |psi| off the optical axis: beyond the image's half-width it loses
+    every match (measured from 45 deg off the axis with a 65 deg camera, 1-5 m)."""
+    if abs(e32) <= frac * half_width:
+        return None
+    return (f"cannot start: {np.degrees(np.arctan(abs(e32) / ax)):.0f} deg off the target's axis (|e_32| = {abs(e32):.0f} px "
+            f"> {frac * half_width:.0f} px): the epipolar path would take the target out of the image")
 
 
 class ModeLog:

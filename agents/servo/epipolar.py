@@ -98,7 +98,8 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
+from agents.servo._ground import (ImageMatcher, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
+                                  epipolar_region, ground_needs, sat, search_decision)
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
@@ -196,6 +197,21 @@ class EpipolarServo(Behaviour):
         ransac_px: Pos = 1.5
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
+        variant: Literal["project", "paper"] = "project"
+        search: bool | None = None      # rotate until the target is in view (TargetSearch); None: on (project), off (paper)
+        search_w: Pos = 0.5             # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
+        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
+        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac); None: on (project)
+        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
+
+        def __post_init__(self) -> None:
+            if self.search is None:
+                self.search = self.variant != "paper"
+            if self.region is None:
+                self.region = self.variant != "paper"
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -206,6 +222,11 @@ class EpipolarServo(Behaviour):
         p = self.params
         self.goal = spec.goal_views[0][p.camera]
         self.goal_matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
+        self.t0 = 0.0                   # the law's start (after the search)
+        self.restarted = 0
+        self.refused = False            # the start is outside the law's region (said once)
+        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.initial = None
         self.init_matcher = None
         self.e0: tuple[float, float] | None = None
@@ -218,6 +239,8 @@ class EpipolarServo(Behaviour):
         the Sampson refit of ``agents.vision.planar_motion.planar_fundamental``)."""
         xr, xc = correspond(ref, cur, self.params.ratio, matcher)
         K = cur.K
+        if ref is self.goal and len(xc):
+            self.last_u = float(np.mean(xc[:, 0]) - K[0, 2])
         F, inl = planar_fundamental(centred_pixels(xr, K), centred_pixels(xc, K), self.rng, self.params.ransac_px)
         e_ref, e_cur = planar_epipoles(F)
         return e_ref, e_cur, int(inl.sum())
@@ -225,24 +248,35 @@ class EpipolarServo(Behaviour):
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
         cam = obs[p.camera]
-        t = obs.t
+        info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
+                "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
+        if self.refused:
+            return Decision(action=np.zeros(2), info=dict(info, mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0))
+        if self.search is not None and not self.search.done:
+            d = search_decision(self.search, self.goal, cam, p.ratio, self.goal_matcher, obs.t, self.spec.dt, self.name,
+                                self.modes, dict(info, phase=0.0), p.v_max, p.w_max)
+            if d is not None:
+                return d
+            self.t0 = obs.t
+        t = obs.t - self.t0
         if self.initial is None:
             self.initial = cam
             if p.features == "image":
                 self.init_matcher = ImageMatcher(cam.image)
         alpha = float(cam.K[0, 0])
-        info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
-                "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
         try:
             e32, e23, n_in = self._epipoles(self.goal, cam, self.goal_matcher)
         except ValueError as err:
-            events = self.modes.set("lost", t)
-            info.update(mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0)
-            return Decision(action=np.zeros(2), info=info, events=events + ([f"servo epipoles lost: {err}"] if events else []))
+            return self._lost(t, info, 0.0, f"servo epipoles lost: {err}")
         info.update(e23=e23, e32=e32, inliers=float(n_in))
         phi_psi, psi = epipole_angles(e23, e32, alpha)
         info["sin_phi_psi"] = float(np.sin(phi_psi))
         if self.e0 is None:
+            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region else None
+            if why is not None:
+                self.refused = True
+                info.update(mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0)
+                return Decision(action=np.zeros(2), info=info, events=[f"{self.name}: {why}"])
             self.e0 = (initial_e23_desired(e23, e32, p.e_switch), e32)
         if t < p.tau:
             phase = 1.0
@@ -263,12 +297,25 @@ class EpipolarServo(Behaviour):
             try:
                 v, w, events = self._depth_step(cam, t, e23, e32, alpha, info)
             except ValueError as err:
-                events = self.modes.set("lost", t)
-                info.update(mode=float(self.modes.code), phase=phase, v=0.0, w=0.0)
-                return Decision(action=np.zeros(2), info=info, events=events + ([f"servo depth lost: {err}"] if events else []))
+                return self._lost(t, info, phase, f"servo depth lost: {err}")
         a = clip_action(v, w, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), phase=phase, v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
+
+    def _lost(self, t: float, info: dict, phase: float, why: str) -> Decision:
+        """Too few matches: stop; with ``search`` (at most ``restarts`` times) turn back towards
+        the side where the target was last seen and restart the law from the image that shows it
+        centred (a new initial view, new desired trajectories)."""
+        p = self.params
+        events = self.modes.set("lost", t)
+        info.update(mode=float(self.modes.code), phase=phase, v=0.0, w=0.0)
+        if self.search is not None and self.restarted < p.restarts:
+            self.restarted += 1
+            self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_centre,
+                                       direction=-self.last_u)
+            self.initial, self.init_matcher, self.e0, self.depth = None, None, None, None
+            return Decision(action=np.zeros(2), info=info, events=events + [f"{why}; searching again (restart {self.restarted})"])
+        return Decision(action=np.zeros(2), info=info, events=events + ([why] if events else []))
 
     def _depth_step(self, cam, t: float, e23: float, e32: float, alpha: float, info: dict) -> tuple[float, float, list[str]]:
         """Step 2: v drives e_12 to e_13 (third view), w keeps e_23 = 0, then phi = 0 (see module docstring)."""

@@ -57,7 +57,8 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
+from agents.servo._ground import (ImageMatcher, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
+                                  epipolar_region, ground_needs, sat, search_decision)
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
@@ -102,8 +103,21 @@ class EpipoleHomographyServo(Behaviour):
         ransac_px: Pos = 1.5
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
+        variant: Literal["project", "paper"] = "project"
+        search: bool | None = None      # rotate until the target is in view (TargetSearch); None: on (project), off (paper)
+        search_w: Pos = 0.5             # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
+        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
+        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac); None: on (project)
+        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
 
         def __post_init__(self) -> None:
+            if self.search is None:
+                self.search = self.variant != "paper"
+            if self.region is None:
+                self.region = self.variant != "paper"
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
@@ -119,19 +133,36 @@ class EpipoleHomographyServo(Behaviour):
         self.e0: tuple[float, float] | None = None
         self.h_start: tuple[float, float, float] | None = None
         self.gt = 0.0
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
+        self.t0 = 0.0                   # the law's start (after the search)
+        self.restarted = 0
+        self.refused = False            # the start is outside the law's region (said once)
+        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.modes = ModeLog()
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
         cam = obs[p.camera]
-        t = obs.t
+        nan = float("nan")
+        if self.refused:
+            return Decision(action=np.zeros(2), info={"mode": float(self.modes.code), "v": 0.0, "w": 0.0})
+        if self.search is not None and not self.search.done:
+            info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
+                    "h33_d": nan, "gt": nan, "delta": 1.0}
+            d = search_decision(self.search, self.goal, cam, p.ratio, self.matcher, obs.t, self.spec.dt, self.name,
+                                self.modes, info, p.v_max, p.w_max)
+            if d is not None:
+                return d
+            self.t0 = obs.t
+        t = obs.t - self.t0
         alpha = float(cam.K[0, 0])
         delta = blend_weight(t, p.tau, p.tau_blend)
-        nan = float("nan")
         info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
                 "h33_d": nan, "gt": nan, "delta": delta}
         xg, xc = correspond(self.goal, cam, p.ratio, self.matcher)
         xg, xc = centred_pixels(xg, cam.K), centred_pixels(xc, cam.K)
+        if len(xc):
+            self.last_u = float(np.mean(xc[:, 0]))
         v_F = w_F = v_H = w_H = 0.0
         events: list[str] = []
         try:
@@ -139,6 +170,11 @@ class EpipoleHomographyServo(Behaviour):
                 F, _ = planar_fundamental(xg, xc, self.rng, p.ransac_px)
                 e32, e23 = planar_epipoles(F)
                 info.update(e23=e23, e32=e32)
+                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region and self.e0 is None else None
+                if why is not None:
+                    self.refused = True
+                    info.update(mode=float(self.modes.code), v=0.0, w=0.0)
+                    return Decision(action=np.zeros(2), info=info, events=[f"{self.name}: {why}"])
                 v_F, w_F, mode = self._epipolar(t, e23, e32, alpha, info)
                 events += self.modes.set(mode if delta == 1.0 else "blend", t)
             H, _ = planar_homography(xg, xc, self.rng, p.ransac_px)
@@ -151,6 +187,14 @@ class EpipoleHomographyServo(Behaviour):
         except ValueError as err:
             events = self.modes.set("lost", t)
             info.update(mode=float(self.modes.code), v=0.0, w=0.0)
+            if self.search is not None and self.restarted < p.restarts:
+                # turn back towards where the target was last seen, restart from the image that shows it centred
+                self.restarted += 1
+                self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_centre,
+                                           direction=-self.last_u)
+                self.e0, self.h_start, self.gt = None, None, 0.0
+                return Decision(action=np.zeros(2), info=info,
+                                events=events + [f"servo lost: {err}; searching again (restart {self.restarted})"])
             return Decision(action=np.zeros(2), info=info, events=events + ([f"servo lost: {err}"] if events else []))
         a = clip_action(delta * v_F + (1 - delta) * v_H, delta * w_F + (1 - delta) * w_H, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))

@@ -88,7 +88,7 @@ the step, and the target points' pixels (for the FoV plots).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 import numpy as np
@@ -96,7 +96,7 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ground_needs
+from agents.servo._ground import ModeLog, TargetSearch, ground_needs, search_decision
 from agents.servo._planar_target import centred_pixels, match_descriptors, planar_homography
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
@@ -198,6 +198,22 @@ class _FovBase(Behaviour):
         smooth: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5
         freeze: Annotated[float, msgspec.Meta(ge=0)] = 0.05
         camera: str = "camera"
+        variant: Literal["project", "paper"] = "project"
+        search: bool | None = None      # rotate until the target is in view (TargetSearch); None: on (project), off (paper)
+        choose: bool | None = None      # 3-step or 5-step from the start region (``straight_line_region``); None: on (project)
+        approach: bool | None = None    # 5-step: no plan from the start, along the line of sight first; None: on (project)
+        search_w: Pos = 0.5             # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
+
+        def __post_init__(self) -> None:
+            if self.search is None:
+                self.search = self.variant != "paper"
+            if self.choose is None:
+                self.choose = self.variant != "paper"
+            if self.approach is None:
+                self.approach = self.variant != "paper"
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -219,6 +235,74 @@ class _FovBase(Behaviour):
         self.sn = -float(np.sign(self.n[2])) if abs(self.n[2]) > 1e-9 else 1.0
         self.step_no = 1
         self.H: np.ndarray | None = None
+        self.goal_view = g
+        # the target centre O and half-width on the plane n^T X = -1 (units of d), from the goal image
+        rays = np.column_stack([self.goal_p[:, 0] / self.ax, self.goal_p[:, 1] / self.ay, np.ones(len(self.goal_p))])
+        den = rays @ self.n
+        if np.any(den >= 0):
+            raise ValueError(f"{spec.id}: params.normal: the goal image's rays do not meet the plane in front")
+        X = rays * (-1.0 / den)[:, None]
+        self.O = np.array([X[:, 0].mean(), X[:, 2].mean()])
+        self.half_width = float(np.max(np.hypot(X[:, 0] - self.O[0], X[:, 2] - self.O[1])))
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
+        self.modes = ModeLog()
+        self.chosen = not p.choose
+        self.delegate: _FovBase | None = None
+
+    # -- the start: search, then the scheme for the start region ---------------------------
+    def straight_line_region(self, xz: np.ndarray) -> tuple[bool, float]:
+        """(the 3-step keeps the target in view from (x, z), the worst margin in rad).
+
+        The 3-step's path: rotate to face the goal, drive the straight line to it, rotate to the
+        goal heading (000_591438af36df7527.txt, "three sequential steps"). On the line the heading
+        is that of the line, so the target's angle off the optical axis grows towards the goal;
+        the target (centre O, half-width w) stays in the image while angle(line, O - p) +
+        asin(w / |O - p|) <= the half FoV minus ``margin_px``, checked at 41 points of the line
+        (at the goal it is the start's bearing off the goal's axis plus the target's half size).
+        Outside (the seed's region for the T-curves) the 5-step's spirals keep the target at the
+        image edge instead (Lopez-Nicolas et al. 2010, cited above)."""
+        half_fov = np.arctan((self.size[0] / 2.0 - self.params.margin_px) / self.ax)
+        r = float(np.hypot(*xz))
+        if r < 1e-9:
+            return True, float(half_fov)
+        u = -xz / r
+        worst = np.inf
+        for s in np.linspace(0.0, 1.0, 41):
+            q = self.O - (1.0 - s) * xz
+            dq = float(np.hypot(*q))
+            ang = np.arccos(np.clip(float(q @ u) / max(dq, 1e-12), -1.0, 1.0)) + np.arcsin(min(1.0, self.half_width / max(dq, 1e-12)))
+            worst = min(worst, float(half_fov - ang))
+        return worst >= 0.0, worst
+
+    def step(self, obs: Observation, inbox: list[Message]) -> Decision:
+        """Search (the target in view), choose the scheme from the start region, then the law."""
+        p = self.params
+        if self.delegate is not None:
+            return self.delegate.step(obs, inbox)
+        if self.search is not None and not self.search.done:
+            d = search_decision(self.search, self.goal_view, obs[p.camera], p.ratio, None, obs.t, self.spec.dt,
+                                self.name, self.modes, {"step": 0}, p.v_max, p.w_max)
+            if d is not None:
+                return d
+        H = self.homography(obs)
+        if H is None:
+            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[f"{self.name}: target lost"])
+        if not self.chosen:
+            self.chosen = True
+            x, z, _ = planar_motion_from_homography(H, self.n, 1.0, self.ax, self.ay)
+            ok, margin = self.straight_line_region(np.array([x, z]))
+            other = FovHomography5 if (isinstance(self, FovHomography3) and not ok) else \
+                FovHomography3 if (isinstance(self, FovHomography5) and ok) else None
+            if other is not None:
+                self.delegate = other()
+                self.delegate.reset(self.spec, self.rng)
+                self.delegate.search, self.delegate.chosen = None, True
+                why = "inside" if ok else "outside"
+                ev = (f"{self.name}: start {why} the straight-line region (margin {np.degrees(margin):+.1f} deg): "
+                      f"hands over to {other.name}")
+                d = self.delegate.step(obs, inbox)
+                return Decision(action=d.action, info=d.info, outbox=d.outbox, events=[ev, *d.events])
+        return self.law(obs, H)
 
     # -- measurement ----------------------------------------------------------------------
     def homography(self, obs: Observation) -> np.ndarray | None:
@@ -249,11 +333,8 @@ class FovHomography3(_FovBase):
 
     name = "servo_fov_3step"
 
-    def step(self, obs: Observation, inbox: list[Message]) -> Decision:
+    def law(self, obs: Observation, H: np.ndarray) -> Decision:
         p = self.params
-        H = self.homography(obs)
-        if H is None:
-            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=["servo_fov_3step: target lost"])
         h11, h13, h31, h33 = H[0, 0], H[0, 2], H[2, 0], H[2, 2]
         f = h11**2 + h13**2 / self.ax**2 - 1.0
         e_a = h13 / self.ax + self.ax * h31
@@ -285,20 +366,13 @@ class FovHomography5(_FovBase):
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
-        # the target centre O and half-width on the plane n^T X = -1 (units of d), from the goal image
-        rays = np.column_stack([self.goal_p[:, 0] / self.ax, self.goal_p[:, 1] / self.ay, np.ones(len(self.goal_p))])
-        den = rays @ self.n
-        if np.any(den >= 0):
-            raise ValueError(f"{spec.id}: params.normal: the goal image's rays do not meet the plane in front")
-        X = rays * (-1.0 / den)[:, None]
-        self.O = np.array([X[:, 0].mean(), X[:, 2].mean()])
-        self.half_width = float(np.max(np.hypot(X[:, 0] - self.O[0], X[:, 2] - self.O[1])))
         self.plan: FivePlan | None = None
         self.dev2_sign: float | None = None
         self.p0_sum, self.p0_n = np.zeros(2), 0
         self.hist: list[tuple[np.ndarray, float]] = []
         self.prev_v = 0.0
         self.scale_num = self.scale_den = 0.0
+        self.approaching = False
 
     def _plan(self, xz: np.ndarray) -> FivePlan:
         """beta: half FoV - angular half-size of the target at the closest point r_I - margin."""
@@ -359,11 +433,24 @@ class FovHomography5(_FovBase):
             ln_ref = np.log(np.hypot(*pl.O)) - s * k * (alpha - pl.alpha_G)
         return float(np.log(np.hypot(*(xz - pl.O))) - ln_ref)
 
-    def step(self, obs: Observation, inbox: list[Message]) -> Decision:
+    def _approach(self, xz: np.ndarray, phi: float, H: np.ndarray, why: str) -> Decision:
+        """No 5-step plan from here (``plan_five_step``: the spirals meet only if |ln(r0/r_G)| <
+        cot(beta) |alpha0 - alpha_G|): drive along the line of sight to O (a T-curve of bearing 0,
+        the target centred: it stays in view) towards O when the start is farther from it than
+        the goal, away from it when nearer, until they meet; the plan's start is then the
+        current position (averaged again from here)."""
         p = self.params
-        H = self.homography(obs)
-        if H is None:
-            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=["servo_fov_5step: target lost"])
+        self.p0_sum, self.p0_n = xz.copy(), 1
+        sgn = 1.0 if np.hypot(*(xz - self.O)) > np.hypot(*self.O) else -1.0
+        b = bearing_of(xz, phi, self.O)
+        w = p.k_w * b
+        v = sgn * p.v_max * float(np.clip(1.0 - abs(b) / 0.1, 0.0, 1.0))
+        events = [] if self.approaching else [f"{why}: along the line of sight to the target first"]
+        self.approaching = True
+        return Decision(action=self._saturate(v, w), info={**self._entries(H), "step": 0}, events=events)
+
+    def law(self, obs: Observation, H: np.ndarray) -> Decision:
+        p = self.params
         h11, h13, h33 = H[0, 0], H[0, 2], H[2, 2]
         x, z, phi = planar_motion_from_homography(H, self.n, 1.0, self.ax, self.ay)
         xz = np.array([x, z])
@@ -376,7 +463,9 @@ class FovHomography5(_FovBase):
                 self.plan = self._plan(self.p0_sum / self.p0_n)
             except ValueError as e:
                 if self.plan is None:
-                    return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[str(e)])
+                    if not p.approach:
+                        return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[str(e)])
+                    return self._approach(xz, phi, H, str(e))
         pl = self.plan
         b1, b2 = pl.side1 * pl.beta, -pl.side1 * pl.beta
         v = w = 0.0
