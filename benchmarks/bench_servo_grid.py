@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--law", action="append", default=[], help="law name (repeatable; default all)")
     ap.add_argument("--quick", action="store_true", help="noise 0, seed 0 only")
     ap.add_argument("--variant", default="project", help="the laws' variant (project | paper)")
+    ap.add_argument("--set", action="append", default=[], help="extra override for every batch, e.g. agents[0].params.k_v=1")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (at most 2)")
     ap.add_argument("--out", default="", help="markdown file (default benchmarks/out/servo_grid_tables[_quick][_variant].md)")
     args = ap.parse_args(argv)
@@ -103,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"--law: unknown {unknown}; expected one of {sorted(all_laws)}", file=sys.stderr)
         return 2
     noises, seeds = ((0.0,), (0,)) if args.quick else (NOISES, SEEDS)
-    chosen = {n: with_variant(all_laws[n], args.variant) for n in names}
+    chosen = {n: replace(with_variant(all_laws[n], args.variant), overrides=(*with_variant(all_laws[n], args.variant).overrides, *args.set))
+              for n in names}
     jobs = [(chosen[n], noise, seed) for n in names for noise in noises for seed in seeds]
     results: dict[str, dict] = {n: {} for n in names}
     wall: dict[str, float] = {n: 0.0 for n in names}

@@ -190,12 +190,13 @@ class HomographyServo(Behaviour):
         variant: Literal["project", "paper"] = "project"
         search: bool | None = None               # rotate until the target is in view; None: on (project), off (paper)
         stretch: bool | None = None              # T1, T2 stretched so v stays within v_max; None: on (project), off (paper)
-        v_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.6   # of v_max, the planned peak speed (stretch)
+        v_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 1.0   # of v_max, the planned peak speed (stretch; 0.6 timed out from 5-7 m in the 40 s scenario)
         refine: bool | None = None               # 3-parameter planar-motion fit of H; None: on (project), off (paper)
         heading_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None  # phi filter weight; None: 0.1 (project), 1 (paper)
         search_w: Pos = 0.5                      # rad/s
         search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05   # centroid within this of the half-width
+        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
 
         def __post_init__(self) -> None:
             paper = self.variant == "paper"
@@ -229,6 +230,8 @@ class HomographyServo(Behaviour):
         self.w_last = 0.0
         self.t0 = 0.0                                                 # the law's start (after the search)
         self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre) if p.search else None
+        self.restarted = 0
+        self.last_u = 0.0                                             # centroid of the goal's matches, last seen
         self.modes = ModeLog()
 
     def heading(self, phi_measured: float) -> float:
@@ -247,6 +250,8 @@ class HomographyServo(Behaviour):
         p = self.params
         xg, xc = correspond(self.goal, cam, p.ratio, self.matcher)
         xg, xc = centred_pixels(xg, cam.K), centred_pixels(xc, cam.K)
+        if len(xc):
+            self.last_u = float(np.mean(xc[:, 0]))
         H, inl = planar_homography(xg, xc, self.rng, p.ransac_px)
         if p.refine:
             H, _ = refine_planar_motion(H, xg[inl], xc[inl], np.asarray(p.plane_normal), float(cam.K[0, 0]), float(cam.K[1, 1]))
@@ -274,6 +279,13 @@ class HomographyServo(Behaviour):
         except ValueError as err:
             events = self.modes.set("lost", obs.t)
             info.update(mode=float(self.modes.code), v=0.0, w=0.0)
+            if self.search is not None and self.restarted < p.restarts:
+                # turn back towards where the target was last seen; re-plan from the image that shows it centred
+                self.restarted += 1
+                self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, direction=-self.last_u)
+                self.init, self.phi, self.T1, self.T2 = None, None, p.T1, p.T2
+                return Decision(action=np.zeros(2), info=info,
+                                events=events + [f"servo homography lost: {err}; searching again (restart {self.restarted})"])
             return Decision(action=np.zeros(2), info=info, events=events + ([f"servo homography lost: {err}"] if events else []))
         h13, h33 = float(H[0, 2]), float(H[2, 2])
         if self.init is None:
