@@ -30,6 +30,15 @@ from agents.vision.camera_geometry import planar_pose_in_target_frame
 from agents.vision.trifocal1d import bearing_vectors_from_angles
 
 
+def apply_variant(params, variants: dict[str, dict[str, object]]) -> None:
+    """Fill every field of ``params`` left None from its variant's preset (``variants[params.variant]``,
+    a law's VARIANTS: ``paper`` the seed's law as printed, ``default`` the project's); a field given
+    in the scenario overrides its variant's value (as agents/servo/uav_adaptive.py's ``resolve``)."""
+    for k, v in variants[params.variant].items():
+        if getattr(params, k) is None:
+            setattr(params, k, v)
+
+
 def ground_needs(sensor: str, types: type | tuple[type, ...] = CameraSpec, param: str = "camera",
                  render: bool = False, views: int = 1, hint: str = "goal: {pose: [x, y, theta]}") -> Needs:
     """What a ground-robot servo law needs: the sensor named by ``params.<param>`` (rendering

@@ -98,13 +98,20 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import (ImageMatcher, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
+from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
                                   epipolar_region, ground_needs, sat, search_decision)
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+
+# paper: the slides' law from the first image as it comes; default: the project's start (search,
+# the epipolar region said at reset, restarts after lost matches; docstring "Variants")
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"search": False, "region": False},
+    "default": {"search": True, "region": True},
+}
 
 
 def epipole_angles(e23: float, e32: float, alpha: float) -> tuple[float, float]:
@@ -197,21 +204,18 @@ class EpipolarServo(Behaviour):
         ransac_px: Pos = 1.5
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
-        variant: Literal["project", "paper"] = "project"
-        search: bool | None = None      # rotate until the target is in view (TargetSearch); None: on (project), off (paper)
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        search: bool | None = None      # rotate until the target is in view (TargetSearch)
         search_w: Pos = 0.5             # rad/s
         search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
         search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
         restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
-        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac); None: on (project)
+        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac)
         region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
 
         def __post_init__(self) -> None:
-            if self.search is None:
-                self.search = self.variant != "paper"
-            if self.region is None:
-                self.region = self.variant != "paper"
+            apply_variant(self, VARIANTS)
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

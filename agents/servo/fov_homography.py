@@ -96,12 +96,19 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ModeLog, TargetSearch, ground_needs, search_decision
+from agents.servo._ground import ModeLog, TargetSearch, apply_variant, ground_needs, search_decision
 from agents.servo._planar_target import centred_pixels, match_descriptors, planar_homography
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
+
+# paper: the slides' steps from the first image (w = -k_w f in the 3-step's steps 1-2, no choice
+# of scheme); default: the project's (docstring "Variants")
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"search": False, "choose": False, "approach": False, "w12": "slide"},
+    "default": {"search": True, "choose": True, "approach": True, "w12": "damped"},
+}
 
 
 def wrap(a: float) -> float:
@@ -198,22 +205,18 @@ class _FovBase(Behaviour):
         smooth: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5
         freeze: Annotated[float, msgspec.Meta(ge=0)] = 0.05
         camera: str = "camera"
-        variant: Literal["project", "paper"] = "project"
-        search: bool | None = None      # rotate until the target is in view (TargetSearch); None: on (project), off (paper)
-        choose: bool | None = None      # 3-step or 5-step from the start region (``straight_line_region``); None: on (project)
-        approach: bool | None = None    # 5-step: no plan from the start, along the line of sight first; None: on (project)
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        search: bool | None = None      # rotate until the target is in view (TargetSearch)
+        choose: bool | None = None      # 3-step or 5-step from the start region (``straight_line_region``)
+        approach: bool | None = None    # 5-step: no plan from the start, along the line of sight first
+        w12: Literal["slide", "damped"] | None = None   # 3-step, steps 1-2: the slide's -k_w f or the damped e_a law
         search_w: Pos = 0.5             # rad/s
         search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
         search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
 
         def __post_init__(self) -> None:
-            if self.search is None:
-                self.search = self.variant != "paper"
-            if self.choose is None:
-                self.choose = self.variant != "paper"
-            if self.approach is None:
-                self.approach = self.variant != "paper"
+            apply_variant(self, VARIANTS)
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -341,14 +344,15 @@ class FovHomography3(_FovBase):
         de = h33 - h11  # d e_a / d phi
         gain = de / (de**2 + p.mu**2)
         events = []
-        if self.step_no == 1 and abs(e_a) < p.eps_a:
+        if self.step_no == 1 and abs(f if p.w12 == "slide" else e_a) < p.eps_a:   # the slide: until f = 0
             self.step_no, events = 2, [f"servo_fov_3step: step 2 (straight line) at t={obs.t:.2f}"]
         if self.step_no == 2 and abs(h11 - h33) < p.eps_v:
             self.step_no, events = 3, events + [f"servo_fov_3step: step 3 (final rotation) at t={obs.t:.2f}"]
+        w12 = -p.k_w * f if p.w12 == "slide" else -p.k_w * gain * e_a
         if self.step_no == 1:
-            v, w = 0.0, -p.k_w * gain * e_a
+            v, w = 0.0, w12
         elif self.step_no == 2:
-            v, w = -p.k_v * (h11 - h33), -p.k_w * gain * e_a
+            v, w = -p.k_v * (h11 - h33), w12
             if abs(de) < p.freeze:  # the last stretch, b < freeze d / |nz|: straight on, no steering
                 w = 0.0
         else:

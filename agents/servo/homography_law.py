@@ -44,12 +44,19 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, ground_needs
+from agents.servo._ground import ImageMatcher, ModeLog, TargetSearch, apply_variant, centred_pixels, clip_action, correspond, ground_needs
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
+
+# paper: the slide's tracking with g_t chosen once from the first image, the linear H and fixed
+# T1, T2; default: the project's (docstring "Variants")
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"search": False, "stretch": False, "replan": False, "refine": False, "heading_gain": 1.0},
+    "default": {"search": True, "stretch": True, "replan": True, "refine": True, "heading_gain": 0.1},
+}
 
 
 def h_outputs_jacobian(h13: float, h33: float, alpha: float, nz_over_d: float) -> np.ndarray:
@@ -179,7 +186,7 @@ class HomographyServo(Behaviour):
         d_over_nz: float = -5.0                  # m: plane distance / n_z (target camera frame)
         plane_normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
         gt: float | None = None                  # None: chosen so that phi(T2) = 0
-        replan: bool | None = None               # re-choose g_t from the measured heading until T1; None: on (project)
+        replan: bool | None = None               # re-choose g_t from the measured heading until T1
         h33_min: Pos = 0.05
         v_max: Pos = 0.5
         w_max: Pos = 0.6
@@ -187,29 +194,19 @@ class HomographyServo(Behaviour):
         ransac_px: Pos = 2.0
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
-        variant: Literal["project", "paper"] = "project"
-        search: bool | None = None               # rotate until the target is in view; None: on (project), off (paper)
-        stretch: bool | None = None              # T1, T2 stretched so v stays within v_max; None: on (project), off (paper)
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        search: bool | None = None               # rotate until the target is in view
+        stretch: bool | None = None              # T1, T2 stretched so v stays within v_max
         v_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 1.0   # of v_max, the planned peak speed (stretch; 0.6 timed out from 5-7 m in the 40 s scenario)
-        refine: bool | None = None               # 3-parameter planar-motion fit of H; None: on (project), off (paper)
-        heading_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None  # phi filter weight; None: 0.1 (project), 1 (paper)
+        refine: bool | None = None               # 3-parameter planar-motion fit of H
+        heading_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None  # phi filter weight (1: none)
         search_w: Pos = 0.5                      # rad/s
         search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05   # centroid within this of the half-width
         restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
 
         def __post_init__(self) -> None:
-            paper = self.variant == "paper"
-            if self.search is None:
-                self.search = not paper
-            if self.stretch is None:
-                self.stretch = not paper
-            if self.replan is None:
-                self.replan = not paper
-            if self.refine is None:
-                self.refine = not paper
-            if self.heading_gain is None:
-                self.heading_gain = 1.0 if paper else 0.1
+            apply_variant(self, VARIANTS)
             if self.T2 <= self.T1:
                 raise ValueError(f"the time T2 must be greater than T1 (T1={self.T1}, T2={self.T2})")
             if self.d_over_nz == 0:

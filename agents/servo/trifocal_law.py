@@ -92,13 +92,20 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import BearingSpec, Needs
-from agents.servo._ground import ModeLog, clip_action, cosine_decay, deck_bearings, ground_needs, match_descriptors, sat
+from agents.servo._ground import ModeLog, apply_variant, clip_action, cosine_decay, deck_bearings, ground_needs, match_descriptors, sat
 from agents.servo._omni_features import OmniTriplets, ransac_trifocal
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+
+# paper: the slides' normalisation by T121, the plain linear tensor, no hysteresis, the slide's
+# orientation law; default: the project's measures (docstring)
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"normalise": "T121", "prior": 0.0, "min_consistency": 0.0, "T_h_release": 1.0, "orientation": "slide"},
+    "default": {"normalise": "norm", "prior": 20.0, "min_consistency": 0.9, "T_h_release": 2.0, "orientation": "tracked"},
+}
 
 
 def normalise_tensor(T: np.ndarray, how: str = "T121", previous: np.ndarray | None = None,
@@ -214,7 +221,7 @@ class TrifocalServo(Behaviour):
         k_v: Pos = 0.1
         k_w: Pos = 0.2
         T_h: Pos = 0.002                # switch to the bounded controller when |det M| < T_h
-        T_h_release: Annotated[float, msgspec.Meta(ge=1)] = 2.0  # back to decoupling at |det M| >= this * T_h
+        T_h_release: Annotated[float, msgspec.Meta(ge=1)] | None = None  # back to decoupling at |det M| >= this * T_h
         T_N: Pos = 5.0                  # m, metric scale of the normalised tensor (see normalise)
         k_w_orient: Pos = 0.5
         phi1: float | None = None       # initial heading w.r.t. the target; None: estimated
@@ -222,15 +229,20 @@ class TrifocalServo(Behaviour):
         v_start: float = 0.15
         v_max: Pos = 0.5
         w_max: Pos = 0.6
-        normalise: Literal["T121", "norm"] = "norm"
-        min_consistency: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.9
+        normalise: Literal["T121", "norm"] | None = None
+        min_consistency: Annotated[float, msgspec.Meta(ge=0, le=1)] | None = None
         max_rejected: Annotated[int, msgspec.Meta(ge=0)] = 10   # consecutive rejections, then accept
-        prior: NonNeg = 20.0            # continuity weight of estimate_with_prior (0: plain estimate)
+        prior: NonNeg | None = None     # continuity weight of estimate_with_prior (0: plain estimate)
         sensor: str = "bearing"
         features: Literal["desc", "image"] = "desc"   # image: SIFT on the rendered panoramas
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         ransac_px: Pos = 2.0            # panorama columns, RANSAC transfer-error threshold
         ransac_iters: Annotated[int, msgspec.Meta(ge=1)] = 200
+        orientation: Literal["slide", "tracked"] | None = None   # t > tau: w = k_w T122/T112, or the tracked phi2
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+
+        def __post_init__(self) -> None:
+            apply_variant(self, VARIANTS)
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -321,10 +333,14 @@ class TrifocalServo(Behaviour):
                 w = -p.k_w * sat(s2 * (T[1, 1, 1] - T[1, 0, 0]), p.boundary * p.boundary)
                 events = self.modes.set("bounded", t)
         else:
-            ref = orientation_error(T) if self.phi2 is None else self.phi2 + self.w_last * self.spec.dt
-            self.phi2 = orientation_tracked(T, ref)
-            w = -p.k_w_orient * self.phi2
-            info["phi2"] = self.phi2
+            if p.orientation == "slide":   # the slide's w = k_w T122 / T112 (= -k_w tan(phi2) near 0)
+                w = p.k_w_orient * T[0, 1, 1] / T[0, 0, 1] if abs(T[0, 0, 1]) > 1e-12 else 0.0
+                info["phi2"] = orientation_error(T)
+            else:
+                ref = orientation_error(T) if self.phi2 is None else self.phi2 + self.w_last * self.spec.dt
+                self.phi2 = orientation_tracked(T, ref)
+                w = -p.k_w_orient * self.phi2
+                info["phi2"] = self.phi2
             v = p.k_v * sat(s1, p.boundary)
             events = self.modes.set("orientation", t)
         a = clip_action(float(v), float(w), p.v_max, p.w_max)
