@@ -106,12 +106,15 @@ def main(argv: list[str] | None = None) -> int:
     noises, seeds = ((0.0,), (0,)) if args.quick else (NOISES, SEEDS)
     chosen = {n: replace(with_variant(all_laws[n], args.variant), overrides=(*with_variant(all_laws[n], args.variant).overrides, *args.set))
               for n in names}
-    jobs = [(chosen[n], noise, seed) for n in names for noise in noises for seed in seeds]
+    jobs = [(chosen[n], noise, seed) for n in names for noise in noises for seed in seeds
+            if noise in chosen[n].noises and seed in chosen[n].seeds]
+    # the slow batches first, so the two workers finish together
+    jobs.sort(key=lambda j: j[0].name != "visual_memory_omni")
     results: dict[str, dict] = {n: {} for n in names}
     wall: dict[str, float] = {n: 0.0 for n in names}
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=max(1, min(2, args.workers))) as pool:
-        for name, noise, seed, out, dt in pool.map(_job, jobs):
+        for name, noise, seed, out, dt in pool.map(_job, jobs):  # noqa: B007
             results[name][(noise, seed)] = out
             wall[name] += dt
             ok = sum(o.ok for o in out)
@@ -128,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
         cells = []
         for noise in noises:
             outs = [o for (nz, _), r in results[n].items() if nz == noise for o in r]
+            if not outs:
+                cells.append("not run")
+                continue
             bp, bh = law.bounds[noise]
             b = f"{100 * bp:g} cm" + (f", {bh:g} deg" if law.heading else "")
             cells.append(f"{100 * sum(o.ok for o in outs) / max(1, len(outs)):.0f} % ({sum(o.ok for o in outs)}/{len(outs)}; {b})")

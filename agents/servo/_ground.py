@@ -214,11 +214,13 @@ def epipolar_region(e32: float, half_width: float, frac: float, ax: float) -> st
     e_32 = -ax tan(psi) (the robot's centre in the target image, psi its bearing off the target's
     axis); from a start with the target centred, e_23^d(0) = -e_32(0) (``initial_e23_desired``), so
     the path needs the target |psi| off the optical axis: beyond the image's half-width it loses
-    every match (measured from 45 deg off the axis with a 65 deg camera, 1-5 m)."""
+    every match (measured with a 65 deg camera 45 deg off the axis: lost from 1 and 3 m; from 5 m
+    the wide target kept enough features in view and the law converged, so the law says so once
+    and carries on)."""
     if abs(e32) <= frac * half_width:
         return None
-    return (f"cannot start: {np.degrees(np.arctan(abs(e32) / ax)):.0f} deg off the target's axis (|e_32| = {abs(e32):.0f} px "
-            f"> {frac * half_width:.0f} px): the epipolar path would take the target out of the image")
+    return (f"outside the epipolar region: {np.degrees(np.arctan(abs(e32) / ax)):.0f} deg off the target's axis "
+            f"(|e_32| = {abs(e32):.0f} px > {frac * half_width:.0f} px), the target's centre leaves the image on the way")
 
 
 class ModeLog:

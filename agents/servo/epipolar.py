@@ -211,7 +211,7 @@ class EpipolarServo(Behaviour):
         search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
         restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
-        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac)
+        region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
         region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
 
         def __post_init__(self) -> None:
@@ -229,7 +229,6 @@ class EpipolarServo(Behaviour):
         self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
         self.t0 = 0.0                   # the law's start (after the search)
         self.restarted = 0
-        self.refused = False            # the start is outside the law's region (said once)
         self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.initial = None
         self.init_matcher = None
@@ -254,8 +253,6 @@ class EpipolarServo(Behaviour):
         cam = obs[p.camera]
         info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
                 "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
-        if self.refused:
-            return Decision(action=np.zeros(2), info=dict(info, mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0))
         if self.search is not None and not self.search.done:
             d = search_decision(self.search, self.goal, cam, p.ratio, self.goal_matcher, obs.t, self.spec.dt, self.name,
                                 self.modes, dict(info, phase=0.0), p.v_max, p.w_max)
@@ -276,12 +273,11 @@ class EpipolarServo(Behaviour):
         phi_psi, psi = epipole_angles(e23, e32, alpha)
         info["sin_phi_psi"] = float(np.sin(phi_psi))
         if self.e0 is None:
-            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region else None
-            if why is not None:
-                self.refused = True
-                info.update(mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0)
-                return Decision(action=np.zeros(2), info=info, events=[f"{self.name}: {why}"])
+            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region and not self.restarted else None
+            region_event = [f"{self.name}: {why}"] if why else []
             self.e0 = (initial_e23_desired(e23, e32, p.e_switch), e32)
+        else:
+            region_event = []
         if t < p.tau:
             phase = 1.0
             e23d, de23d = cosine_decay(self.e0[0], t, p.tau)
@@ -304,7 +300,7 @@ class EpipolarServo(Behaviour):
                 return self._lost(t, info, phase, f"servo depth lost: {err}")
         a = clip_action(v, w, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), phase=phase, v=float(a[0]), w=float(a[1]))
-        return Decision(action=a, info=info, events=events)
+        return Decision(action=a, info=info, events=region_event + events)
 
     def _lost(self, t: float, info: dict, phase: float, why: str) -> Decision:
         """Too few matches: stop; with ``search`` (at most ``restarts`` times) turn back towards

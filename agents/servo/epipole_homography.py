@@ -117,7 +117,7 @@ class EpipoleHomographyServo(Behaviour):
         search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
         search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
         restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
-        region: bool | None = None      # refuse a start whose |e_32(0)| leaves the image (region_frac)
+        region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
         region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
 
         def __post_init__(self) -> None:
@@ -140,7 +140,6 @@ class EpipoleHomographyServo(Behaviour):
         self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
         self.t0 = 0.0                   # the law's start (after the search)
         self.restarted = 0
-        self.refused = False            # the start is outside the law's region (said once)
         self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.modes = ModeLog()
 
@@ -148,8 +147,6 @@ class EpipoleHomographyServo(Behaviour):
         p = self.params
         cam = obs[p.camera]
         nan = float("nan")
-        if self.refused:
-            return Decision(action=np.zeros(2), info={"mode": float(self.modes.code), "v": 0.0, "w": 0.0})
         if self.search is not None and not self.search.done:
             info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
                     "h33_d": nan, "gt": nan, "delta": 1.0}
@@ -174,11 +171,9 @@ class EpipoleHomographyServo(Behaviour):
                 F, _ = planar_fundamental(xg, xc, self.rng, p.ransac_px)
                 e32, e23 = planar_epipoles(F)
                 info.update(e23=e23, e32=e32)
-                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region and self.e0 is None else None
-                if why is not None:
-                    self.refused = True
-                    info.update(mode=float(self.modes.code), v=0.0, w=0.0)
-                    return Decision(action=np.zeros(2), info=info, events=[f"{self.name}: {why}"])
+                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) \
+                    if p.region and self.e0 is None and not self.restarted else None
+                events += [f"{self.name}: {why}"] if why else []
                 v_F, w_F, mode = self._epipolar(t, e23, e32, alpha, info)
                 events += self.modes.set(mode if delta == 1.0 else "blend", t)
             H, _ = planar_homography(xg, xc, self.rng, p.ransac_px)

@@ -57,14 +57,22 @@ import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
-from agents.spec import Needs
-from agents.servo._ground import ground_needs
+from agents.spec import BearingSpec, CameraSpec, Needs
+from agents.servo._ground import apply_variant, ground_needs
+from agents.servo._omni_memory import bearing_error, current_pose, key_direction, triplets as omni_triplets
 from agents.servo._planar_target import image_error, match_descriptors
 from agents.vision.essential import essential_from_fundamental, recover_pose_from_essential
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
+
+# paper: the slides' law as printed (general E, v = v_max + v_min + ..., the raw image error);
+# default: the project's (module docstring)
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"geometry": "essential", "speed": "printed", "derotate": False},
+    "default": {"geometry": "planar", "speed": "halved", "derotate": True},
+}
 
 
 def key_pose(x_key: np.ndarray, x_cur: np.ndarray, K: np.ndarray, ransac_px: float = 1.0,
@@ -149,22 +157,42 @@ class VisualMemory(Behaviour):
         rise_steps: Annotated[int, msgspec.Meta(ge=1)] = 2
         eps_window: Annotated[int, msgspec.Meta(ge=1)] = 1
         ransac_px: Pos = 1.0
-        geometry: Literal["planar", "essential"] = "planar"
+        geometry: Literal["planar", "essential"] | None = None
         ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         camera: str = "camera"
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        speed: Literal["printed", "halved"] | None = None  # v = v_max + v_min + ... as printed, or its first term halved
+        derotate: bool | None = None    # epsilon after removing the relative rotation (else the slide's raw epsilon)
+        omni_starts: Annotated[int, msgspec.Meta(ge=1)] = 12   # bearing camera: random starts of the pose fit
 
         def __post_init__(self) -> None:
+            apply_variant(self, VARIANTS)
             if self.v_min > self.v_max:
                 raise ValueError(f"v_min: must not exceed v_max ({self.v_max}), got {self.v_min}")
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
-        return ground_needs(p.camera, views=2, hint="a taught route: goal: {path: [[x, y, theta], ...]}, >= 2 key poses")
+        return ground_needs(p.camera, (CameraSpec, BearingSpec), views=2, hint="a taught route: goal: {path: [[x, y, theta], ...]}, >= 2 key poses")
 
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         p = self.params
         self.keys = [v[p.camera] for v in spec.goal_views]
+        self.omni = isinstance(spec.sensors[p.camera], BearingSpec)
+        self.pose_prev: dict | None = None
+        self.key_matches: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        if self.omni:
+            if len(self.keys) < 3:
+                raise ValueError(f"{spec.id}: goal.path: a bearing camera needs at least 3 key images (two other keys per pose fit)")
+            self.width = int(spec.sensors[p.camera].width)
+            self.ax = 1.0   # e_c = tan of the key's bearing (the law is scale-free in ax)
+            self.e_ki = []
+            for i in range(len(self.keys) - 1):
+                C2 = self._omni_pose(self.keys[i + 1], i, None, exclude=(i + 1,))
+                self.e_ki.append(0.0 if C2 is None or C2[1] < 1e-6 else float(C2[0] / C2[1]))
+            self.e_ki.append(0.0)
+            self._reset_segment()
+            return
         self.K = np.asarray(self.keys[0].K, float)
         self.ax = float(self.K[0, 0])
         # e_ki: normalised epipole of key i+1 in key image i (route shape), 0 for the last key
@@ -175,6 +203,10 @@ class VisualMemory(Behaviour):
                 else key_pose(np.asarray(b.uv)[i1], np.asarray(a.uv)[i2], self.K)
             self.e_ki.append(0.0 if pose is None or abs(pose[1][2]) < 1e-6 else float(pose[1][0] / pose[1][2]))
         self.e_ki.append(0.0)
+        self._reset_segment()
+
+    def _reset_segment(self) -> None:
+        p = self.params
         self.key = 0
         self.seg_t = 0.0
         self.eps_min = np.inf
@@ -194,12 +226,49 @@ class VisualMemory(Behaviour):
 
     def _switch(self, t: float) -> list[str]:
         self.key += 1
+        self.pose_prev = None
         self.seg_t, self.eps_min, self.e0, self.rising, self.travelled = 0.0, np.inf, None, 0, 0.0
         self.eps_hist = []
         return [f"visual_memory_nav: key image {self.key} at t={t:.2f}"]
 
+    def _others(self, i: int, exclude: tuple[int, ...] = ()) -> list[int]:
+        """The two other key images of a bearing-camera pose fit for key i (its nearest neighbours)."""
+        n = len(self.keys)
+        return [j for j in (i - 1, i + 1, i - 2, i + 2, i - 3, i + 3) if 0 <= j < n and j not in exclude][:2]
+
+    def _omni_pose(self, cur, i: int, previous: dict | None, info: dict | None = None,
+                   exclude: tuple[int, ...] = ()) -> np.ndarray | None:
+        """(x2, y2, phi2) of the view ``cur`` in key i's frame (``_omni_memory.current_pose``)."""
+        p = self.params
+        views, angles = [], None
+        for j in self._others(i, exclude):
+            if (i, j) not in self.key_matches:
+                self.key_matches[(i, j)] = match_descriptors(self.keys[i].desc, self.keys[j].desc, p.ratio)
+            r1, r2, r3, b_cur, b_key = omni_triplets(self.keys[j], cur, self.keys[i], p.ratio, key_other=self.key_matches[(i, j)])
+            views.append((r1, r2, r3))
+            angles = angles or (b_cur, b_key)
+        pose = current_pose(views, previous, self.rng, starts=p.omni_starts)
+        if info is not None:
+            info["angles"] = angles
+            info["pose"] = pose
+        return None if pose is None else pose["C2"]
+
+    def _measure_omni(self, cam) -> tuple[float, np.ndarray | None]:
+        """(epsilon, unit t) against the current key image from the bearing camera: the 1D
+        trifocal pose fit with two other key images (agents/servo/_omni_memory.py)."""
+        extra: dict = {}
+        C2 = self._omni_pose(cam, self.key, self.pose_prev, extra)
+        self.pose_prev = extra["pose"]
+        b_cur, b_key = extra["angles"] if extra["angles"] is not None else (np.zeros(0), np.zeros(0))
+        if C2 is None:
+            return float("nan"), None
+        eps = bearing_error(b_cur, b_key, float(C2[2]) if self.params.derotate else 0.0, self.width)
+        return eps, key_direction(C2)
+
     def _measure(self, cam) -> tuple[float, np.ndarray | None]:
         """(epsilon, unit t) against the current key image; t None when the geometry is degenerate."""
+        if self.omni:
+            return self._measure_omni(cam)
         key = self.keys[self.key]
         ik, ic = match_descriptors(key.desc, cam.desc, self.params.ratio)
         x_key, x_cur = np.asarray(key.uv)[ik], np.asarray(cam.uv)[ic]
@@ -208,7 +277,10 @@ class VisualMemory(Behaviour):
             pose = planar_key_pose(x_key, x_cur, self.K)
         else:
             pose = key_pose(x_key, x_cur, self.K, p.ransac_px, self.rng)
-        eps = derotated_error(x_key, x_cur, self.K, pose[0]) if pose is not None else float("nan")
+        if not p.derotate:
+            eps = image_error(x_key, x_cur)
+        else:
+            eps = derotated_error(x_key, x_cur, self.K, pose[0]) if pose is not None else float("nan")
         return eps, None if pose is None else pose[1]
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
@@ -236,7 +308,8 @@ class VisualMemory(Behaviour):
         if last:
             v = p.v_min
         else:
-            v = (p.v_max + p.v_min) / 2 + (p.v_max - p.v_min) / 2 * np.tanh(1.0 - abs(e_ki) / p.sigma)
+            v0 = (p.v_max + p.v_min) / 2 if p.speed == "halved" else p.v_max + p.v_min   # the slide prints the sum
+            v = v0 + (p.v_max - p.v_min) / 2 * np.tanh(1.0 - abs(e_ki) / p.sigma)
         info = {"key": self.key, "eps": eps, "v": v, "e_ki": e_ki}
         w_bar = -p.k_m * v * e_ki / p.d_min
         d_hat = max(p.d_min - self.travelled, p.d_floor)

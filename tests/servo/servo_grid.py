@@ -40,6 +40,8 @@ class Law:
     route: tuple[tuple[float, float], ...] = ()   # visual memory: success also needs the route deviation
     route_max: float = 0.3                        # m (the scenario's servo_b_route_deviation bound)
     origin: tuple[float, float, float] | None = None   # the start regions' centre (default: the goal)
+    noises: tuple[float, ...] = (0.0, 0.5, 1.0)   # the full study's noise levels and seeds for this law
+    seeds: tuple[int, ...] = (0, 1, 2)
 
     def noise_override(self, px: float) -> tuple[str, ...]:
         if self.kind == "bearing":
@@ -85,7 +87,7 @@ class Outcome:
     @property
     def said(self) -> str:
         """The law's own statement about the start (an event with 'cannot' or 'lost'), if any."""
-        for keys in (("cannot",), ("lost:", "lost", "failed")):
+        for keys in (("cannot",), ("lost:", "lost", "failed"), ("outside",)):
             for e in self.events:
                 if any(k in e for k in keys) and "switch" not in e:
                     return e
@@ -254,4 +256,8 @@ def laws() -> dict[str, Law]:
         "fov_5step": Law("fov_5step", "servo_fov_5step", steps=1000, bounds=_px((0.03, 1.0)), fov=True, starts=rear),
         "visual_memory": Law("visual_memory", "visual_memory_nav", steps=700, bounds=_px((0.03, 180.0)),
                              heading=False, goal=(0.322, 1.654, 1.5), route=VM_ROUTE, origin=(-3.0, -2.0, 0.0), starts=_vm_starts()),
+        # the omnidirectional variant costs ~25 s of CPU per robot (1D trifocal pose fits): one seed, 0 and 0.5 px
+        "visual_memory_omni": Law("visual_memory_omni", "visual_memory_nav_omni", sensor="bearing", kind="bearing", steps=700,
+                                  bounds=_px((0.03, 180.0)), heading=False, goal=(0.322, 1.654, 1.5), route=VM_ROUTE,
+                                  origin=(-3.0, -2.0, 0.0), starts=_vm_starts(), noises=(0.0, 0.5), seeds=(0,)),
     }
