@@ -86,6 +86,24 @@ Noise (0.5 px, benchmarks/bench_servo_laws.py). Two effects bound the final erro
   and |de_12/dz| = 42, 19, 29, 14 px/m from poses A, B, D, E (gamma = 21, 11, 14, 6 deg), a 1-sigma
   floor of 2.7, 5.3, 4.7, 12.5 cm along the axis. The measured final errors (2 seeds) lie within
   about twice that floor; more features, not a different control, would lower it.
+
+Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
+need the target in the image: ``search`` turns the robot in place until at least
+``search_matches`` features match the goal image (towards their centroid once seen; a full turn
+without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
+of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
+starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
+the target was last seen and restarts the law from the image that shows it centred (a new first
+image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
+bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
+
+Variants (``VARIANTS``): ``paper`` the slides' law from the first image as it comes (no search,
+no restart, nothing said); ``default`` the above. Printed inconsistencies (both variants follow
+the derivation above): the slides' L and u_b are written with the signed distance d (= -rho here,
+the v sign of u_b flips), and their depth step is not printed (the third-view depth correction is
+the project's, see "Step 2").
 """
 
 from __future__ import annotations

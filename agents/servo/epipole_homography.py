@@ -45,6 +45,22 @@ that degree of freedom as in the H law alone.
 
 Estimation (agents.vision.planar_motion): F is ``planar_fundamental`` (RANSAC, linear fit,
 Sampson refit on the inliers), H ``planar_homography`` (RANSAC, least squares on the inliers).
+
+Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
+need the target in the image: ``search`` turns the robot in place until at least
+``search_matches`` features match the goal image (towards their centroid once seen; a full turn
+without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
+of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
+starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
+the target was last seen and restarts the law from the image that shows it centred (a new first
+image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
+bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
+
+Variants (``VARIANTS``): ``paper`` the slides' combination from the first image (no search,
+restart or statement); ``default`` the above. The blocks are those of agents/servo/epipolar.py
+and agents/servo/homography_law.py (their sign notes apply).
 """
 
 from __future__ import annotations

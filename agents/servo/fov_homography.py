@@ -83,6 +83,19 @@ Both schemes: every -k_w h13 term is written -k_w (h13 - h13^G) / ax (k_w in 1/s
 (DLT on the descriptor matches with the goal image, centred pixels, h22 = 1) passes a first-order
 low-pass (``smooth``, 1 = none) against pixel noise. Info: h11, h13, h31, h33, the subgoals,
 the step, and the target points' pixels (for the FoV plots).
+
+Start and region (default variant). ``search`` turns in place until the target is in view (as
+agents/servo/epipolar.py; the FoV constraint applies from there). ``choose``: at the first H the
+start (x, z) from the decomposition is tested against the 3-step's straight-line region
+(``straight_line_region``): inside, the 3-step runs, outside the 5-step (each law hands over to
+the other, one event line). ``approach``: where the 5-step's two spirals do not meet (a start
+much farther from the target than the goal, or much nearer), the robot first drives along the
+line of sight to the target (a T-curve of bearing 0: the target stays centred) until they do.
+
+Variants (``VARIANTS``): ``paper`` the slides' steps from the first image, the 3-step's steps 1-2
+with the printed w = -k_w f (it can settle on the mirror branch of f = 0, see above) and the step
+1 end at f = 0, no choice of scheme; ``default`` the damped e_a law and the start above. The
+printed signs of the 5-step's v2, v4 (for nz/d > 0) are kept as ``sn`` in both.
 """
 
 from __future__ import annotations

@@ -32,6 +32,14 @@ freedom that removes the drift of tracking errors and zero-order hold. The slide
 missing) is taken as (1 + cos(pi (t - T1)/(T2 - T1)))/2: it has zero slope at T1, where the
 slide's h13^d of [0, T1] arrives with zero slope, and at T2, so hdot13^d is continuous (a parabola
 would kink at T1). hdot33^d is continuous at T1 when T2 = 2 T1 (the default).
+
+Variants (``VARIANTS``): ``paper`` the slide's tracking law with g_t chosen once from the
+first image's heading, the linear planar-motion H and the scenario's T1, T2, from the first image
+as it comes; ``default`` adds the target ``search`` (as agents/servo/epipolar.py, with restarts
+after lost matches: the search turns towards where the target was last seen and the law re-plans
+from there), ``replan`` (g_t re-chosen from the measured heading until T1), ``stretch`` (T1, T2
+scaled so the planned speed peaks at ``v_frac`` v_max), ``refine`` (3-parameter fit of H) and the
+``heading`` filter. Measured on the grid (benchmarks/out/servo_variants.md).
 """
 
 from __future__ import annotations

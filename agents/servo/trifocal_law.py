@@ -80,6 +80,17 @@ panorama (AgentSpec.goal_views); a tick without a panorama (``render_every`` > 1
 Start. At t = 0 the current and initial views coincide and the linear estimate is rank deficient
 (only the part of T symmetric in i, j is constrained), so the robot first drives straight for
 ``t_start`` s at ``v_start``; xi^ini is the first estimated value.
+
+Variants (``VARIANTS``): ``paper`` the slides' law: normalisation by T121, the plain linear
+tensor (``prior`` 0, every estimate accepted), no hysteresis on the switch, and the orientation
+step's w = k_w T122/T112; ``default`` the project's measures above (``norm``, ``prior`` 20,
+``min_consistency`` 0.9, ``T_h_release`` 2, ``orientation_tracked``). Both follow the derivative
+table where the slide's M prints -sin(phi1)/T_N.
+
+Start region (grid, benchmarks/out/servo_grid_tables.md): the law assumes T121 = -y1 > 0 (the
+start behind the target) and a heading that lets the straight start move and step 1's decoupling
+reach the axis; starts in front of the target or turned away from it end 0.1-1.2 m off or turned
+by pi (the 1D tensor's sign and the phi2 branch, measured; not fixed here).
 """
 
 from __future__ import annotations

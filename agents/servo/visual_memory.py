@@ -46,6 +46,16 @@ stops (on the last segment it drives at v_min, so the stop lands within a few v_
 the 8-point on the inliers) or planar (``planar``, default: the 4-parameter E of a level camera on
 a unicycle, ``planar_key_pose``: its epipole stays within 1 deg at 0.5 px noise, where the general
 one's is too noisy to steer with).
+
+Omnidirectional camera (``camera`` naming a bearing sensor, scenario visual_memory_nav_omni, the
+seed's setting): the key's direction t and the relative heading come from 1D trifocal pose fits
+of (other key, current, key) with two other key images (agents/servo/_omni_memory.py); e_c is
+then tan(phi - psi) (ax = 1) and epsilon the derotated mean bearing error in pixels of the
+panorama. e_ki from the same fits between key images.
+
+Variants (``VARIANTS``): ``paper`` the slides as printed: v = v_max + v_min + (v_max - v_min)/2
+tanh(...) (it exceeds v_max: the body clips it), the raw epsilon (no derotation) and the general
+essential matrix; ``default`` the halved first term, the derotated epsilon and the planar E.
 """
 
 from __future__ import annotations
