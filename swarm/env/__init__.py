@@ -196,6 +196,15 @@ group `robot` (visual_memory_nav), 192 floats:
 |---|---|---|---|
 | 0-95 | camera | 32 x (mask, u, v) | px |
 | 96-191 | goal_camera | 32 x (mask, u, v) | px |
+
+### visual_memory_nav_omni
+
+group `robot` (visual_memory_nav), 128 floats:
+
+| index | block | meaning | units |
+|---|---|---|---|
+| 0-63 | bearing | 32 x (mask, bearing) | rad |
+| 64-127 | goal_bearing | 32 x (mask, bearing) | rad |
 """
 
 from __future__ import annotations

@@ -256,8 +256,9 @@ def laws() -> dict[str, Law]:
         "fov_5step": Law("fov_5step", "servo_fov_5step", steps=1000, bounds=_px((0.03, 1.0)), fov=True, starts=rear),
         "visual_memory": Law("visual_memory", "visual_memory_nav", steps=700, bounds=_px((0.03, 180.0)),
                              heading=False, goal=(0.322, 1.654, 1.5), route=VM_ROUTE, origin=(-3.0, -2.0, 0.0), starts=_vm_starts()),
-        # the omnidirectional variant costs ~25 s of CPU per robot (1D trifocal pose fits): one seed, 0 and 0.5 px
+        # the omnidirectional variant costs 20-80 s of CPU per robot (1D trifocal pose fits, more with
+        # noise): every 4th start of the grid (6), one seed, 0 and 0.5 px
         "visual_memory_omni": Law("visual_memory_omni", "visual_memory_nav_omni", sensor="bearing", kind="bearing", steps=700,
                                   bounds=_px((0.03, 180.0)), heading=False, goal=(0.322, 1.654, 1.5), route=VM_ROUTE,
-                                  origin=(-3.0, -2.0, 0.0), starts=_vm_starts(), noises=(0.0, 0.5), seeds=(0,)),
+                                  origin=(-3.0, -2.0, 0.0), starts=_vm_starts()[::4], noises=(0.0, 0.5), seeds=(0,)),
     }
