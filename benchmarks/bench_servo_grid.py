@@ -51,7 +51,7 @@ def _job(args: tuple[Law, float, int]) -> tuple[str, float, int, list, float]:
 
 
 def with_variant(law: Law, variant: str) -> Law:
-    if variant == "project":
+    if variant == "default":
         return law
     return replace(law, overrides=(*law.overrides, f"{law.count_param}.params.variant={variant}"))
 
@@ -62,8 +62,9 @@ def figure(law: Law, results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(NOISES), figsize=(4.2 * len(NOISES), 4.2), squeeze=False)
-    for ax, noise in zip(axes[0], NOISES):
+    noises = sorted({n for n, _ in results}) or [0.0]
+    fig, axes = plt.subplots(1, len(noises), figsize=(4.6 * len(noises), 4.6), squeeze=False)
+    for ax, noise in zip(axes[0], noises):
         runs = [o for (n, _), outs in results.items() if n == noise for o in outs]
         ax.set_title(f"{law.name}, {noise:g} px")
         ax.plot(law.goal[0], law.goal[1], "k*", ms=12)
@@ -82,7 +83,8 @@ def figure(law: Law, results: dict, path: Path) -> None:
             ax.arrow(s[0], s[1], 0.35 * math.cos(s[2]), 0.35 * math.sin(s[2]), color=c, width=0.01)
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{law.name}: starts that succeed (green), fail on some seeds (orange), on all (red)")
+    fig.suptitle(f"{law.name}: starts (arrow: heading) that succeed (green), fail on some seeds (orange), on all (red); star: goal",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -92,7 +94,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--law", action="append", default=[], help="law name (repeatable; default all)")
     ap.add_argument("--quick", action="store_true", help="noise 0, seed 0 only")
-    ap.add_argument("--variant", default="project", help="the laws' variant (project | paper)")
+    ap.add_argument("--reduced", action="store_true",
+                    help="noise 0 seed 0, 0.5 px seeds 0-1, 1 px seed 0 (a third of the full study's CPU)")
+    ap.add_argument("--plan", default="", help="noise:seed pairs to run, e.g. 0:0,0.5:0 (every law's noise-free batch first)")
+    ap.add_argument("--variant", default="default", help="the laws' variant (default | paper)")
     ap.add_argument("--set", action="append", default=[], help="extra override for every batch, e.g. agents[0].params.k_v=1")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (at most 2)")
     ap.add_argument("--out", default="", help="markdown file (default benchmarks/out/servo_grid_tables[_quick][_variant].md)")
@@ -106,57 +111,70 @@ def main(argv: list[str] | None = None) -> int:
     noises, seeds = ((0.0,), (0,)) if args.quick else (NOISES, SEEDS)
     chosen = {n: replace(with_variant(all_laws[n], args.variant), overrides=(*with_variant(all_laws[n], args.variant).overrides, *args.set))
               for n in names}
-    jobs = [(chosen[n], noise, seed) for n in names for noise in noises for seed in seeds
-            if noise in chosen[n].noises and seed in chosen[n].seeds]
-    # the slow batches first, so the two workers finish together
-    jobs.sort(key=lambda j: j[0].name != "visual_memory_omni")
+    plan = {(float(a), int(b)) for a, b in (x.split(":") for x in args.plan.split(",") if x)}
+    if plan:
+        noises, seeds = tuple(sorted({a for a, _ in plan})), tuple(sorted({b for _, b in plan}))
+        keep = lambda noise, seed: (noise, seed) in plan  # noqa: E731
+    elif args.reduced:
+        keep = lambda noise, seed: seed < (2 if noise == 0.5 else 1)  # noqa: E731
+    else:
+        keep = lambda noise, seed: True  # noqa: E731
+    jobs = [(chosen[n], noise, seed) for noise in noises for seed in seeds for n in names
+            if noise in chosen[n].noises and seed in chosen[n].seeds and keep(noise, seed)]
+    # by noise level (every law's noise-free batch first), the slow omnidirectional batches first within one
     results: dict[str, dict] = {n: {} for n in names}
     wall: dict[str, float] = {n: 0.0 for n in names}
     t0 = time.perf_counter()
+
+    def write() -> Path:
+        lines = [f"# Ground servo laws over a grid of starts (variant {args.variant})", "",
+                 f"`python benchmarks/bench_servo_grid.py{' --quick' if args.quick else ''}{' --reduced' if args.reduced else ''}"
+                 f"{' --plan ' + args.plan if args.plan else ''}"
+                 f"{''.join(' --law ' + n for n in args.law)}{' --variant ' + args.variant if args.variant != 'default' else ''}`"
+                 f", {time.perf_counter() - t0:.0f} s wall on 2 workers.", "",
+                 "Success rate over starts x seeds; bounds (position, heading) per noise in brackets.", "",
+                 "| law | starts | " + " | ".join(f"{n:g} px" for n in noises) + " | CPU [s] |",
+                 "|---|---|" + "---|" * len(noises) + "---|"]
+        for n in names:
+            law = chosen[n]
+            cells = []
+            for noise in noises:
+                outs = [o for (nz, _), r in results[n].items() if nz == noise for o in r]
+                if not outs:
+                    cells.append("not run")
+                    continue
+                bp, bh = law.bounds[noise]
+                b = f"{100 * bp:g} cm" + (f", {bh:g} deg" if law.heading else "")
+                cells.append(f"{100 * sum(o.ok for o in outs) / max(1, len(outs)):.0f} % ({sum(o.ok for o in outs)}/{len(outs)}; {b})")
+            lines.append(f"| {n} | {len(law.starts)} | " + " | ".join(cells) + f" | {wall[n]:.0f} |")
+        lines += ["", "## Failures", ""]
+        for n in names:
+            law = chosen[n]
+            fails = [(noise, seed, o) for (noise, seed), r in sorted(results[n].items()) for o in r if not o.ok]
+            lines.append(f"### {n}: {len(fails)} failures")
+            lines.append("")
+            for noise, seed, o in fails:
+                lines.append(f"- {noise:g} px, seed {seed}, start ({o.start[0]:g}, {o.start[1]:g}, {o.start[2]:g}) "
+                             f"[{start_region(law, o.start)}]: {failure_reason(law, o)}")
+            lines.append("")
+        OUT.mkdir(parents=True, exist_ok=True)
+        suffix = ("_quick" if args.quick else "") + ("_reduced" if args.reduced or args.plan else "") + ("" if args.variant == "default" else f"_{args.variant}")
+        if args.law:
+            suffix += "_" + "_".join(args.law)
+        out = Path(args.out) if args.out else OUT / f"servo_grid_tables{suffix}.md"
+        out.write_text("\n".join(lines) + "\n")
+        for n in names:
+            figure(chosen[n], results[n], OUT / f"servo_grid_{n}{'' if args.variant == 'default' else '_' + args.variant}.png")
+        return out
+
     with ProcessPoolExecutor(max_workers=max(1, min(2, args.workers))) as pool:
-        for name, noise, seed, out, dt in pool.map(_job, jobs):  # noqa: B007
-            results[name][(noise, seed)] = out
+        for name, noise, seed, out_, dt in pool.map(_job, jobs):
+            results[name][(noise, seed)] = out_
             wall[name] += dt
-            ok = sum(o.ok for o in out)
-            print(f"{name:20s} {noise:3g} px seed {seed}: {ok}/{len(out)} ({dt:.0f} s)", flush=True)
-    lines = [f"# Ground servo laws over a grid of starts (variant {args.variant})", "",
-             f"`python benchmarks/bench_servo_grid.py{' --quick' if args.quick else ''}"
-             f"{''.join(' --law ' + n for n in args.law)}{' --variant ' + args.variant if args.variant != 'project' else ''}`"
-             f", {time.perf_counter() - t0:.0f} s wall on 2 workers.", "",
-             "Success rate over starts x seeds; bounds (position, heading) per noise in brackets.", "",
-             "| law | starts | " + " | ".join(f"{n:g} px" for n in noises) + " | CPU [s] |",
-             "|---|---|" + "---|" * len(noises) + "---|"]
-    for n in names:
-        law = chosen[n]
-        cells = []
-        for noise in noises:
-            outs = [o for (nz, _), r in results[n].items() if nz == noise for o in r]
-            if not outs:
-                cells.append("not run")
-                continue
-            bp, bh = law.bounds[noise]
-            b = f"{100 * bp:g} cm" + (f", {bh:g} deg" if law.heading else "")
-            cells.append(f"{100 * sum(o.ok for o in outs) / max(1, len(outs)):.0f} % ({sum(o.ok for o in outs)}/{len(outs)}; {b})")
-        lines.append(f"| {n} | {len(law.starts)} | " + " | ".join(cells) + f" | {wall[n]:.0f} |")
-    lines += ["", "## Failures", ""]
-    for n in names:
-        law = chosen[n]
-        fails = [(noise, seed, o) for (noise, seed), r in sorted(results[n].items()) for o in r if not o.ok]
-        lines.append(f"### {n}: {len(fails)} failures")
-        lines.append("")
-        for noise, seed, o in fails:
-            lines.append(f"- {noise:g} px, seed {seed}, start ({o.start[0]:g}, {o.start[1]:g}, {o.start[2]:g}) "
-                         f"[{start_region(law, o.start)}]: {failure_reason(law, o)}")
-        lines.append("")
-    OUT.mkdir(parents=True, exist_ok=True)
-    suffix = ("_quick" if args.quick else "") + ("" if args.variant == "project" else f"_{args.variant}")
-    if args.law:
-        suffix += "_" + "_".join(args.law)
-    out = Path(args.out) if args.out else OUT / f"servo_grid_tables{suffix}.md"
-    out.write_text("\n".join(lines) + "\n")
-    for n in names:
-        figure(chosen[n], results[n], OUT / f"servo_grid_{n}{'' if args.variant == 'project' else '_' + args.variant}.png")
-    print("\n".join(lines[:8 + len(names)]))
+            print(f"{name:20s} {noise:3g} px seed {seed}: {sum(o.ok for o in out_)}/{len(out_)} ({dt:.0f} s)", flush=True)
+            write()   # what is done so far stays on disk
+    out = write()
+    print(out.read_text().split("## Failures")[0])
     print(f"wrote {out}")
     return 0
 
