@@ -122,8 +122,8 @@ POSES = {"A": [-4.0, 1.5, -0.2], "B": [-5.0, -1.0, 0.3], "E": [-4.0, 0.4, 0.2]}
 def test_converges_noise_free(key):
     r = run_servo("servo_homography", POSES[key], steps=360)
     assert r.pos_err < 0.02 and r.head_err < 1.0, (r.pos_err, r.head_err)
-    assert r.modes == ["track_T1", "track_T2", "hold"]
-    assert min(abs(i["h33"]) for i in r.infos) > 0.5  # L stays far from its singularity h33 = 0
+    assert r.modes in (["track_T1", "track_T2", "hold"], ["search", "track_T1", "track_T2", "hold"])  # search: centres the target first (default)
+    assert min(abs(i["h33"]) for i in r.infos if i["h33"] == i["h33"]) > 0.5  # L stays far from its singularity h33 = 0 (NaN: search)
 
 
 def test_bad_trajectory_times_are_a_one_line_error():
@@ -144,4 +144,4 @@ def test_converges_from_rendered_images_with_sift():
                   overrides=("agents[0].sensors.camera.render=true", "agents[0].params.features=image",
                              "agents[0].sensors.camera.image_noise=2.0", "seed=0"))
     assert r.pos_err < 0.02 and r.head_err < 0.5, (r.pos_err, r.head_err)
-    assert r.modes == ["track_T1", "track_T2", "hold"]
+    assert r.modes in (["track_T1", "track_T2", "hold"], ["search", "track_T1", "track_T2", "hold"])  # search: centres the target first (default)

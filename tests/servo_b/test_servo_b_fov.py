@@ -47,8 +47,10 @@ def test_five_step_converges_through_the_subgoals_and_keeps_the_target_in_view()
 
 def test_three_step_from_the_five_step_starts_loses_the_target():
     """Why the 5-step exists: from 40-50 deg around the target, rotating to the goal and driving
-    straight takes target points out of the image."""
-    tr = run("servo_fov_5step", "agents[0].behaviour=servo_fov_3step", "agents[0].params={}", "sim.steps=500")
+    straight takes target points out of the image (the 3-step alone: ``choose`` off, else it hands
+    these starts to the 5-step)."""
+    tr = run("servo_fov_5step", "agents[0].behaviour=servo_fov_3step", "agents[0].params={}",
+             "agents[0].params.choose=false", "sim.steps=500")
     assert tr.metric("fov_violations").max() > 0
 
 
