@@ -1,5 +1,5 @@
 name: visual_memory_nav_omni
-description: a robot follows a taught route from the key images of its omnidirectional (bearing) camera
+description: follows a taught route with an omnidirectional (bearing) camera
 source: 000_591438af36df7527.txt, "Long-term navigation from a visual memory"
 runtime_s: 20
 seed: 0

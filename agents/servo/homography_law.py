@@ -267,7 +267,7 @@ class HomographyServo(Behaviour):
         cam = obs[p.camera]
         ax, ay = float(cam.K[0, 0]), float(cam.K[1, 1])
         nan = float("nan")
-        info = {"h11": nan, "h13": nan, "h31": nan, "h33": nan, "h13_d": nan, "h33_d": nan, "gt": nan, "T2": nan, "inliers": 0.0}
+        info = {"h11": nan, "h13": nan, "h31": nan, "h33": nan, "h13_d": nan, "h33_d": nan, "gt": nan, "inliers": 0.0}
         if self.search is not None and not self.search.done:
             _, xc = correspond(self.goal, cam, p.ratio, self.matcher)
             w, events = self.search.step(centred_pixels(xc, cam.K), 0.5 * cam.size[0], ax, self.spec.dt, obs.t, self.name)
@@ -315,6 +315,6 @@ class HomographyServo(Behaviour):
         events = self.modes.set(stage, obs.t)
         a = clip_action(v, w, p.v_max, p.w_max)
         self.w_last = float(a[1])
-        info.update(h11=float(H[0, 0]), h13=h13, h31=float(H[2, 0]), h33=h33, h13_d=h13d, h33_d=h33d, gt=gt, T2=T2,
+        info.update(h11=float(H[0, 0]), h13=h13, h31=float(H[2, 0]), h33=h33, h13_d=h13d, h33_d=h33d, gt=gt,
                     inliers=float(n_in), mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)
