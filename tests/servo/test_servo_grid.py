@@ -107,4 +107,4 @@ def test_visual_memory_omni_follows_the_route():
     law = LAWS["visual_memory_omni"]
     out = run_batch(law, [(-3.05, -1.95, 0.05)], 0.0, 0)[0]
     assert out.ok, (out.pos_err, out.route_dev, out.events[-3:])
-    assert sum("key image" in e for e in out.events) == 10
+    assert sum(e.startswith("visual_memory_nav: key image") for e in out.events) == 10
