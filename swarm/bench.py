@@ -34,6 +34,7 @@
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import os
 import time
@@ -78,6 +79,13 @@ def _consensus(n: int, executor: str, steps: int = 100000):
 
 
 def bench_tick_processes(quick: bool = False) -> list[dict]:
+    """heading_consensus ticks/s on the processes executor against a lockstep floor (echo workers
+    exchanging the same frame sizes over pipes), and the executor alone.
+
+    Kept as a measure of the per-tick transport overhead, not as a goal: a Python agent woken
+    cold after every context switch cannot approach echo workers with 9+ processes on 2 cores
+    (issue 2 ended blocked on ">= 0.5 of the floor"; issue 21 retired it). What a user gains from
+    per-agent processes is measured on vision-heavy runs (``vision_processes``)."""
     from swarm.runtime.transport_floors import start_pipe
 
     rows = []
@@ -104,7 +112,7 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
         rate, alone, floor = _compare(sim.step, executor_only, lockstep, seconds=3.0 if quick else 12.0)
         sim.close()
         stop()
-        rows.append({"N": n, "ticks/s": rate, "floor ticks/s": floor, "ratio": rate / floor, "goal": ">= 0.5",
+        rows.append({"N": n, "ticks/s": rate, "floor ticks/s": floor, "ratio": rate / floor, "goal": "none (see docstring)",
                      "executor alone/s": alone, "alone/floor": alone / floor,
                      "bytes/agent/tick": f"{up:.0f} up, {down:.0f} down"})
     return rows
@@ -311,6 +319,70 @@ def bench_ray_scaling(quick: bool = False) -> list[dict]:
     return rows
 
 
+VISION_HEAVY = {  # scenario -> (overrides, steps measured): rendered cameras, OpenCV features in the agents
+    "mission": ([], 60),                       # associate + align: six 320x240 renders and SIFT per tick
+    "data_association_images": (["agents[0].sensors.camera.render_every=1"], 12),
+    "epipole_consensus": ([], 30),             # landmark features (no rendering): the matcher and 8-point
+}
+
+
+def _window(name: str, executor: str, overrides: list[str], steps: int) -> tuple[float, float]:
+    """(seconds per tick, seconds per tick the coordinator waited in ``collect``) over the first
+    ``steps`` ticks of ``name`` on ``executor`` (start-up excluded)."""
+    from swarm import config
+    from swarm.runtime.tick import Simulation
+
+    sc = config.load(name, [f"sim.executor={executor}", f"sim.steps={steps}", *overrides])
+    sim = Simulation(sc)
+    sim.reset()
+    ex, waited = sim.executor, [0.0]
+    collect = ex.collect
+
+    def timed_collect():
+        t = time.perf_counter()
+        try:
+            return collect()
+        finally:
+            waited[0] += time.perf_counter() - t
+
+    ex.collect = timed_collect
+    sim.step()  # warm: first images, imports in the agents
+    waited[0] = 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps - 1):
+        sim.step()
+    dt = (time.perf_counter() - t0) / (steps - 1)
+    sim.close()
+    return dt, waited[0] / (steps - 1)
+
+
+def bench_vision_processes(quick: bool = False) -> list[dict]:
+    """Per-agent processes against one process on vision-heavy runs (the same ticks of the same
+    seed, in alternation, best of each), and Amdahl's law from the measured serial share.
+
+    Serial share s = the coordinator's own time per tick on processes (tick time minus the time
+    it waits for the agents in ``collect``) over the inprocess tick time; speedup on n cores
+    1 / (s + (1 - s) / n)."""
+    rows = []
+    cores = os.cpu_count() or 1
+    for name, (over, steps) in VISION_HEAVY.items():
+        steps = max(4, steps // 3) if quick else steps
+        best = {"inprocess": (math.inf, 0.0), "processes": (math.inf, 0.0)}
+        for _ in range(1 if quick else 2):
+            for ex in best:
+                dt, wait = _window(name, ex, over, steps)
+                if dt < best[ex][0]:
+                    best[ex] = (dt, wait)
+        t_in, (t_pr, wait) = best["inprocess"][0], best["processes"]
+        serial = min(1.0, max(0.0, (t_pr - wait) / t_in))
+        amdahl = {n: 1.0 / (serial + (1.0 - serial) / n) for n in (2, 4, 8)}
+        rows.append({"scenario": name, "ticks": steps, "inprocess ms/tick": 1e3 * t_in, "processes ms/tick": 1e3 * t_pr,
+                     "speedup": t_in / t_pr, "goal": ">= 1.7 (vision-heavy, 2 cores)" if name != "epipole_consensus" else "-",
+                     "serial share": serial,
+                     "Amdahl 2/4/8 cores": " / ".join(f"{v:.2f}" for v in amdahl.values()), "cores here": cores})
+    return rows
+
+
 def _landmark_views() -> tuple[np.ndarray, np.ndarray]:
     """The landmark descriptors of the two robots of epipole_consensus (at its start) that share
     the most landmarks (float32, D = 32)."""
@@ -414,6 +486,7 @@ BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
     "inprocess_vs_mpe": bench_inprocess_vs_mpe,
     "matcher": bench_matcher,
     "render": bench_render,
+    "vision_processes": bench_vision_processes,
 }
 
 

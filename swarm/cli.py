@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-DEFAULT_SCENARIO = "epipole_consensus"  # the flagship
+DEFAULT_SCENARIO = "mission"  # the flagship
 
 
 class UserError(Exception):

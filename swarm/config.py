@@ -83,10 +83,26 @@ class WorldCfg(Strict):
     bounds: tuple[float, float, float, float] = (-5.0, 5.0, -5.0, 5.0)
 
 
+class Outage(Strict):
+    """Every link of ``agents`` (agent ids or group names) down from ``start`` to ``end`` (s,
+    simulated time, start inclusive, end exclusive): a jammed radio, a robot behind a wall."""
+
+    agents: list[str]
+    start: NonNeg
+    end: Positive
+
+    def __post_init__(self) -> None:
+        if self.end <= self.start:
+            raise ValueError(f"end must exceed start, got start {self.start} and end {self.end}")
+        if not self.agents:
+            raise ValueError("agents: expected at least one agent id or group name")
+
+
 class Comms(Strict):
     range: Positive = 1e9
     loss: Prob = 0.0
     latency: NonNegInt = 0
+    outages: list[Outage] = []
 
 
 class RandomInit(Strict):

@@ -48,6 +48,12 @@ current ones by descriptor within ``relabel_distance``: a local operation), send
 and pairs a neighbour's features by equal label. A final label is the same on every robot that
 holds the feature; until the association has final labels, the robot has none and waits.
 
+``model: general`` (default) fits the general F (8-point, RANSAC when a match is out);
+``model: planar`` the planar-motion F of cameras at one height turning about the vertical
+(agents.vision.planar_motion, the servo laws' model: 4 unknowns instead of 8, so far fewer
+matches make a well-conditioned estimate, which is what noisy features between nearby robots
+need).
+
 Other parameters: ``history`` own images kept for the synchronous pairing (at least
 ``comms.latency + 1``); ``min_inliers`` / ``min_inlier_ratio`` decide when two views share
 enough to use the link (a forward camera shares nothing with a neighbour looking away, so the
@@ -68,6 +74,7 @@ from agents.observations import CameraReading, Observation
 from agents.spec import CameraSpec, Needs, SensorNeed
 from agents.vision.features import Features, detect_and_describe, match_descriptors_many, match_features
 from agents.vision.fundamental import eight_point_many, estimate_fundamental_robust, sampson_distance_many, segments
+from agents.vision.planar_motion import planar_fundamental
 from comms.messages import Message
 
 
@@ -100,6 +107,7 @@ class EpipoleConsensus(Behaviour):
         w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
         beta: Annotated[float, msgspec.Meta(gt=0)] | None = None
         ambiguity: Literal["oriented", "slides"] = "oriented"
+        model: Literal["general", "planar"] = "general"
         pairing: Literal["synchronous", "latest"] = "synchronous"
         camera: str = "camera"
         features: Literal["landmarks", "image"] = "landmarks"
@@ -216,6 +224,39 @@ class EpipoleConsensus(Behaviour):
             F[redo] = np.where(ok2[:, None, None], F2, 0.0)
         return F, inl
 
+    def _principal_points(self, cam: CameraReading, m: EpipoleConsensusFeatures) -> tuple[np.ndarray, np.ndarray]:
+        """(principal point of image 1, of image 2) of a pair in its canonical order (image 1 the
+        lower index's): from K when calibrated, the image centre when not (beta)."""
+        p = self.params
+        if p.beta is None:
+            own, nbr = np.asarray(cam.K, float)[:2, 2], np.asarray(m.K, float)[:2, 2] if m.K is not None else None
+        else:
+            own, nbr = np.asarray(cam.size, float) / 2, np.asarray(m.size, float) / 2
+        if nbr is None:
+            raise ValueError(f"{self.spec.id}: calibrated (beta: null) but robot {m.sender} sent no K")
+        return (own, nbr) if self.spec.index < m.index else (nbr, own)
+
+    def _planar_fundamentals(self, pairs: list[tuple[np.ndarray, np.ndarray]], seeds: list[int],
+                             pps: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """As :meth:`_fundamentals`, with the planar-motion model (``model: planar``; cameras at one
+        height turning about the vertical, agents.vision.planar_motion: 4 unknowns, 3 points a
+        sample, then the Sampson refit on the inliers), fitted in centred pixels x - c and turned
+        back to pixels: F = C2^-T F_c C1^-1 with C = [[1, 0, cx], [0, 1, cy], [0, 0, 1]]."""
+        p = self.params
+        F = np.zeros((len(pairs), 3, 3))
+        inl: list[np.ndarray] = []
+        for b, ((x1, x2), (c1, c2)) in enumerate(zip(pairs, pps)):
+            try:
+                Fc, ok = planar_fundamental(x1 - c1, x2 - c2, np.random.default_rng(seeds[b]), p.ransac_threshold)
+            except (ValueError, np.linalg.LinAlgError):
+                inl.append(np.zeros(len(x1), bool))
+                continue
+            C1i, C2i = np.eye(3), np.eye(3)
+            C1i[:2, 2], C2i[:2, 2] = -c1, -c2
+            F[b] = C2i.T @ Fc @ C1i
+            inl.append(np.asarray(ok, bool))
+        return F, inl
+
     def _estimates(self, cam: CameraReading, msgs: list[tuple[EpipoleConsensusFeatures, tuple[np.ndarray, np.ndarray]]]):
         """Per (message, own features) pair: the pair's estimate (a dict of PairEstimate fields) or
         None when the views do not share enough, and the inlier count.
@@ -239,7 +280,10 @@ class EpipoleConsensus(Behaviour):
         if not use:
             return out
         seeds = [(msgs[c][0].k * 1_000_003 + min(i, msgs[c][0].index) * 1009 + max(i, msgs[c][0].index)) % (2**31) for c in use]
-        F, inl = self._fundamentals([pairs[c] for c in use], seeds)
+        if p.model == "planar":
+            F, inl = self._planar_fundamentals([pairs[c] for c in use], seeds, [self._principal_points(cam, msgs[c][0]) for c in use])
+        else:
+            F, inl = self._fundamentals([pairs[c] for c in use], seeds)
         keep = []
         for b, c in enumerate(use):
             n_in = int(inl[b].sum())

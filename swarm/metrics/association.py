@@ -30,23 +30,50 @@ _KEY = "association"
 ROBOT_SHIFT = 20          # agents.multi.association.labels: key = robot << 20 | feature
 
 
+ASSOCIATING = ("data_association", "map_merging")   # behaviours (alone or as a layer) that label features
+
+
+def _groups(ctx: MetricContext) -> list:
+    """Per agent, its group when it runs the association (alone or as a layer), else None."""
+    st = ctx.scratch.setdefault(_KEY + "_groups", {})
+    if "groups" not in st:
+        st["groups"] = [g if any(g.runs(b) for b in ASSOCIATING) else None for g in ctx.scenario.agents for _ in range(g.count)]
+    return st["groups"]
+
+
+def _infos(ctx: MetricContext) -> list[dict | None]:
+    """Per agent, the association's info (its layer's keys when it runs it in a composition);
+    None for an agent that does not run it or has no decision."""
+    out: list[dict | None] = [None] * len(_groups(ctx))
+    for name in ASSOCIATING:
+        for i, info in enumerate(ctx.infos(name)):
+            if info is not None:
+                out[i] = info
+    return out
+
+
 def _state(ctx: MetricContext) -> dict:
     st = ctx.scratch.setdefault(_KEY, {})
     if "ids" not in st:
         ids = []
-        for i, t in enumerate(ctx.truths):
-            cam = t.get("camera") or next((v for v in t.values() if isinstance(v, dict) and "ids" in v), None)
+        for g, t in zip(_groups(ctx), ctx.truths):
+            cam = None if g is None else t.get("camera") or next((v for v in t.values() if isinstance(v, dict) and "ids" in v), None)
             ids.append(np.asarray(cam["ids"]) if cam is not None else np.zeros(0, np.int64))
         st["ids"] = ids
     return st
 
 
 def _labels(ctx: MetricContext) -> list[np.ndarray] | None:
+    """Per agent (indexed as the labels' robot numbers), its final labels; empty for an agent that
+    does not associate; None while an associating agent has no labels."""
     out = []
-    for d in ctx.decisions:
-        if d is None or "labels" not in d.info:
+    for g, info in zip(_groups(ctx), _infos(ctx)):
+        if g is None:
+            out.append(np.zeros(0, np.int64))
+            continue
+        if info is None or "labels" not in info:
             return None
-        lab = np.asarray(d.info["labels"], dtype=float)
+        lab = np.asarray(info["labels"], dtype=float)
         out.append(lab[~np.isnan(lab)].astype(np.int64))
     return out
 
@@ -160,7 +187,7 @@ def assoc_pairs(ctx: MetricContext) -> float:
 
 
 def _info(ctx: MetricContext, key: str) -> list[float]:
-    return [float(d.info[key]) for d in ctx.decisions if d is not None and key in d.info]
+    return [float(i[key]) for i in _infos(ctx) if i is not None and key in i]
 
 
 @metric("assoc_done", unit="", doc="share of robots whose association protocol is done")
@@ -200,8 +227,8 @@ def _traffic(ctx: MetricContext) -> tuple[float, float]:
     st = ctx.scratch.setdefault(_KEY + "_traffic", {"msgs": 0, "bytes": 0})
     if st.get("k") != ctx.k:
         n = 0
-        for d in ctx.decisions:
-            if d is None:
+        for g, d in zip(_groups(ctx), ctx.decisions):
+            if d is None or g is None:
                 continue
             n += 1
             for m in d.outbox:
@@ -376,12 +403,16 @@ def _keypoint_points(ctx: MetricContext) -> list[np.ndarray] | None:
     from swarm.sensing.scene import scene_of
 
     pts = []
-    for i, d in enumerate(ctx.decisions):
-        if d is None or "uv" not in d.info:
+    for i, (g, info) in enumerate(zip(_groups(ctx), _infos(ctx))):
+        if g is None:
+            pts.append(np.zeros((0, 3)))
+            continue
+        if info is None or "uv" not in info:
             return None
-        uv = np.asarray(d.info["uv"])
+        uv = np.asarray(info["uv"])
         uv = uv[~np.isnan(uv[:, 0])]
-        cam = ctx.scenario.agents[0].sensors[ctx.scenario.agents[0].params.get("sensor", "camera")]
+        params = g.params_of("data_association") if g.runs("data_association") else g.params
+        cam = g.sensors[params.get("sensor", "camera")]
         K = np.array([[cam["fx"], cam["skew"], cam["u0"]], [0, cam["fy"], cam["v0"]], [0, 0, 1.0]])
         T = ctx.truths[i]["camera"]["T_world_camera"]
         z = render_depth(K, (cam["width"], cam["height"]), T, scene_of(ctx.world))
@@ -389,7 +420,8 @@ def _keypoint_points(ctx: MetricContext) -> list[np.ndarray] | None:
         depth = z[px[:, 1], px[:, 0]]
         ray = np.linalg.solve(K, np.column_stack([uv, np.ones(len(uv))]).T).T
         pc = ray * depth[:, None]
-        pts.append(pc @ T[:3, :3].T + T[:3, 3])
+        with np.errstate(invalid="ignore"):  # NaN depth (the ray hits nothing) stays NaN
+            pts.append(pc @ T[:3, :3].T + T[:3, 3])
     return pts
 
 

@@ -156,6 +156,24 @@ def goal_matrix(body, pose: list[float]) -> np.ndarray:
     return body.pose(body.initial_state(np.asarray([pose], dtype=float)))[0]
 
 
+def outage_masks(sc: Any, ids: list[str]) -> list[tuple[float, float, np.ndarray]]:
+    """(start, end, agents whose links are down) of every ``comms.outages`` entry; a name that is
+    neither an agent id nor a group is a ConfigError naming it."""
+    groups = {g.group: [f"{g.group}_{j}" for j in range(g.count)] for g in sc.agents}
+    index = {a: i for i, a in enumerate(ids)}
+    out = []
+    for n, o in enumerate(sc.comms.outages):
+        mask = np.zeros(len(ids), dtype=bool)
+        for name in o.agents:
+            members = groups.get(name, [name] if name in index else None)
+            if members is None:
+                raise ConfigError(f"comms.outages[{n}].agents: {name!r} is neither an agent id nor a group "
+                                  f"(groups: {', '.join(groups)})")
+            mask[[index[a] for a in members]] = True
+        out.append((float(o.start), float(o.end), mask))
+    return out
+
+
 class Simulation:
     """A scenario, ready to run: world, sensing, router, executor and observers."""
 
@@ -189,6 +207,7 @@ class Simulation:
         self.ids = self.world.ids
         self.link = LinkModel(sc.comms.range, sc.comms.loss, sc.comms.latency)
         self.router = Router(self.ids, self.link, stream(sc.seed, STREAM_LINKS))
+        self.outages = outage_masks(sc, self.ids)
         self.specs = self._specs()
         if isinstance(self.executor, RemoteExecutor):
             self.executor.planes = list(sc.world.planes)
@@ -247,7 +266,12 @@ class Simulation:
 
     # -- the tick --------------------------------------------------------------------------
     def graph(self) -> CommGraph:
-        return CommGraph.from_positions(self.world.positions(), self.link.range, self.active)
+        g = CommGraph.from_positions(self.world.positions(), self.link.range, self.active)
+        cut = [mask for start, end, mask in self.outages if start <= self.world.t < end]
+        if cut and len(g.edges):
+            down = np.logical_or.reduce(cut)
+            g = CommGraph.from_edges(g.n, g.edges[~(down[g.edges[:, 0]] | down[g.edges[:, 1]])], g.range)
+        return g
 
     def step(self) -> StepResult:
         """One tick (see the module docstring)."""

@@ -95,9 +95,33 @@ def camera_image(rigs: list[CameraRig], frame: Any, i: int) -> np.ndarray | None
     if cam is None:
         return None
     if getattr(cam, "image", None) is not None:
-        return np.ascontiguousarray(np.asarray(cam.image)[..., ::-1])
+        img = np.ascontiguousarray(np.asarray(cam.image)[..., ::-1])
+        return labelled_keypoints(img, frame.info[i] if frame.info is not None and i < len(frame.info) else None)
     colours = None
     ids = truth.get("ids") if isinstance(truth, dict) else None
     if ids is not None and frame.labels is not None and getattr(rig.params, "sees", "landmarks") == "landmarks" and len(ids) == len(cam.uv):
         colours = label_colours(frame.labels[np.asarray(ids, dtype=np.int64)])
     return feature_image(cam.uv, rig.size, colours)
+
+
+def labelled_keypoints(img: np.ndarray, info: dict | None) -> np.ndarray:
+    """The rendered image with the agent's association keypoints (info ``uv``, alone or as the
+    ``data_association.`` layer) drawn as rings coloured by global label; a keypoint whose label
+    is not final yet is drawn grey. Unchanged when the agent logs no keypoints."""
+    import cv2
+
+    if not info:
+        return img
+    uv = info.get("data_association.uv", info.get("uv"))
+    lab = info.get("data_association.labels", info.get("labels"))
+    if uv is None or lab is None:
+        return img
+    uv, lab = np.asarray(uv, float).reshape(-1, 2), np.asarray(lab, float).ravel()
+    n = min(len(uv), len(lab))
+    cols = label_colours(lab[:n])
+    out = img.copy()
+    for (u, v), c, l in zip(uv[:n], cols, lab[:n]):
+        if np.isfinite(u) and np.isfinite(v):
+            colour = tuple(int(x) for x in c) if np.isfinite(l) and l >= 0 else (160, 160, 160)
+            cv2.circle(out, (int(round(u)), int(round(v))), 3, colour, 1, cv2.LINE_8)
+    return out

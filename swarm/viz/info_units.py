@@ -60,8 +60,12 @@ def info_unit(key: str, behaviours: Iterable[str]) -> str:
     """The unit of info ``key`` (without ``info_``) logged by a run whose groups run
     ``behaviours`` (their names, layers included): the unit the behaviours that log it agree on,
     ``a | b`` where they differ, ``?`` where none declares it."""
+    behaviours = list(behaviours)
     layer, _, short = key.rpartition(".")
-    names = [layer] if layer else list(behaviours)
+    if not layer:  # the run log writes a layer's "<layer>.<key>" as "<layer>_<key>"
+        layer = next((b for b in behaviours if key.startswith(b + "_") and key[len(b) + 1:] in INFO_UNITS.get(b, {})), "")
+        short = key[len(layer) + 1:] if layer else key
+    names = [layer] if layer else behaviours
     units = list(dict.fromkeys(INFO_UNITS[n][short] for n in names if short in INFO_UNITS.get(n, {})))
     if not units and not layer and key in COMPOSITE:
         units = [COMPOSITE[key]]

@@ -118,7 +118,12 @@ def goal_pose(gcfg: dict, j: int) -> list[float] | None:
 def behaviours_of(run: RunData) -> list[str]:
     from swarm.registry import layer_names
 
-    return list(dict.fromkeys(n for g in run_config(run)["agents"] for n in layer_names(g["behaviour"])))
+    names = []
+    for g in run_config(run)["agents"]:
+        if isinstance(g["behaviour"], str):
+            names.append(g["behaviour"])  # a named composite has figures of its own, besides its layers'
+        names.extend(layer_names(g["behaviour"]))
+    return list(dict.fromkeys(names))
 
 
 def unit_label(name: str, unit: str | None) -> str:

@@ -60,8 +60,12 @@ def test_recall_against_the_ceiling_stays_below_one_when_wrong_links_join_the_ri
     # ... but wrong links (1:2 - 2:2 right, 2:0 - 3:1 right, 2:2 - 3:0 wrong) put all four 7s under one label
     lab = [[key(0, 0), -1], [key(0, 0), key(1, 1)], [key(3, 1), key(1, 1)], [key(0, 0), key(3, 1)]]
     info = [{"labels": np.array(l, float)} for l in lab]
-    ctx = SimpleNamespace(k=0, graph=graph, decisions=[SimpleNamespace(info=i) for i in info], scratch={},
-                          truths=[{"camera": {"ids": x}} for x in ids])
+    from swarm.config import load
+    from swarm.metrics import MetricContext
+
+    ctx = MetricContext(k=0, world=None, graph=graph, decisions=[SimpleNamespace(info=i) for i in info],
+                        truths=[{"camera": {"ids": x}} for x in ids], scenario=load("data_association", ["agents[0].count=4"]),
+                        links=None, scratch={}, active=None)
     assert assoc_recall(ctx) == 1.0
     assert assoc_recall_graph(ctx) == 1.0          # 0-1 (landmark 7) and 1-2 (landmark 2): both allowed, both found
     lab[3][0] = -1                                  # robot 3's 7 not associated: still 1 against the ceiling

@@ -211,3 +211,26 @@ def test_headings_of_a_batch_are_those_of_each_pair(pairs):
         one = relative_heading(F[b], xs[b], ys[b], K_CAM, K_CAM)
         for key in ("d", "w_slides", "w_oriented", "s"):
             assert batch[key][b] == pytest.approx(getattr(one, key), abs=1e-12)
+
+
+@PROPERTY
+@given(pose, pose)
+def test_planar_model_gives_the_true_fundamental_matrix_in_pixels(pi, pj):
+    """``model: planar``: the planar-motion F fitted in centred pixels and turned back to pixels
+    (C2^-T Fc C1^-1) is the true F up to scale, for cameras at one height turning about the
+    vertical, so its epipoles are the projected camera centres."""
+    from types import SimpleNamespace
+
+    from agents.multi.epipole_consensus import EpipoleConsensus
+
+    assume(np.hypot(*(pi[:2] - pj[:2])) > 0.5)
+    xi, xj = shared_view(pi, pj, np.random.default_rng(0))
+    assume(len(xi) >= 30)
+    law = EpipoleConsensus()
+    law.params = EpipoleConsensus.Params(model="planar")
+    c = K_CAM[:2, 2]
+    (F,), (inl,) = law._planar_fundamentals([(xi, xj)], [1], [(c, c)])
+    Ft = F_true(pi, pj)
+    F, Ft = F / np.linalg.norm(F), Ft / np.linalg.norm(Ft)
+    assert inl.all()
+    assert min(np.abs(F - Ft).max(), np.abs(F + Ft).max()) < 1e-6

@@ -17,7 +17,7 @@ from swarm.viz import plots
 from figure_rules import problems
 
 # a few ticks each: enough for every series to have two points; the rendering scenarios are slow
-STEPS = {"data_association_images": 3, "stereo_follow_circle": 4, "stereo_follow_sine": 4}
+STEPS = {"data_association_images": 3, "mission": 25, "stereo_follow_circle": 4, "stereo_follow_sine": 4}
 
 
 @pytest.mark.parametrize("name", sorted(scenario_files()))

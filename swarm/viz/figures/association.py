@@ -70,10 +70,14 @@ def association_phases(run: RunData, out: Path) -> list[Path]:
     plt = pyplot()
     t = run["t"]
     colour = agent_colours(run)
+    groups = {g["group"] for g in run_config(run)["agents"] if runs(g, "data_association")}
+    mine = [i for i, aid in enumerate(run.meta["ids"]) if aid.rsplit("_", 1)[0] in groups]
+    prefix = "info_" if "info_peers" in run.arrays else "info_data_association_"  # alone, or a layer
     fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True)
-    for key, ax in (("info_phase", axes[0]), ("info_peers", axes[1]), ("info_final", axes[2])):
+    for key, ax in ((prefix + "phase", axes[0]), (prefix + "peers", axes[1]), (prefix + "final", axes[2])):
         a = run[key]
-        for i, aid in enumerate(run.meta["ids"]):
+        for i in mine:
+            aid = run.meta["ids"][i]
             if np.isfinite(a[:, i]).any():
                 ax.plot(t, a[:, i], lw=0.8, color=colour[aid], label=aid)
     axes[0].set_ylabel("phase [-] (0 discover .. 3 done)")

@@ -44,8 +44,9 @@ def formation_figures(run: RunData, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     for j in range(n):
         c = colour[f"{group}_{j}"]
-        ax.plot(s[:, j, 0], s[:, j, 1], color=c, lw=1.2, label=f"{group}_{j}")
-        ax.plot(s[0, j, 0], s[0, j, 1], "o", color=c, ms=4)
+        moved = np.ptp(s[:, j, :2], axis=0).max() > 1e-9  # a robot that has not moved yet: its start names it
+        ax.plot(s[:, j, 0], s[:, j, 1], color=c, lw=1.2, label=f"{group}_{j}" if moved else None)
+        ax.plot(s[0, j, 0], s[0, j, 1], "o", color=c, ms=4, label=None if moved else f"{group}_{j}")
         _arrow(ax, s[-1, j], c)
     R, tr, ang = rigid_align_2d(form[:n, :2], s[-1, :n, :2])
     fa = form[:n, :2] @ R.T + tr
