@@ -85,6 +85,22 @@ group `cam` (ibvs), 192 floats:
 
 not an env: the robots stay where they are: map merging runs on fixed relative measurements, there is nothing for a policy to drive
 
+### mission
+
+group `camera` (flying_camera_formation), 192 floats:
+
+| index | block | meaning | units |
+|---|---|---|---|
+| 0-95 | camera | 32 x (mask, u, v) | px |
+| 96-191 | goal_camera | 32 x (mask, u, v) | px |
+
+group `robot` (mission_robot), 112 floats:
+
+| index | block | meaning | units |
+|---|---|---|---|
+| 0-95 | camera | 32 x (mask, u, v) | px |
+| 96-111 | inbox_MissionStatus | 8 x (mask, phase) | as the message |
+
 ### pbvs
 
 group `cam` (pbvs), 192 floats:

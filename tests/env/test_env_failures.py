@@ -22,8 +22,11 @@ SUITE = {
 }
 
 
+HEAVY = {"mission"}  # six rendered cameras and SIFT per step: 40-75 s per call on 2 cores
+
+
 @pytest.mark.parametrize("call", sorted(SUITE))
-@pytest.mark.parametrize("name", env_scenarios())
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in env_scenarios()])
 def test_pettingzoo_suite_full_length(name, call):
     """The three calls of issue 26 on every discovered scenario (uav_adaptive_tracking raised
     AgentFailed out of step before: the law's eq (22) went singular under random actions)."""
