@@ -445,6 +445,11 @@ def _scores_3d(ctx: MetricContext, tol: float = 0.05) -> tuple[float, float]:
     labels = _labels(ctx)
     if labels is None:
         return float("nan"), float("nan")
+    sig = b"".join(l.tobytes() for l in labels)
+    if st.get("sig") == sig:  # the labels of the last step: the same scores
+        st["k"] = ctx.k
+        return st["scores"]
+    st["sig"] = sig
     lab = np.concatenate([l[:n] for l, n in zip(labels, st["n"])])
     rob = st["rob"]
     pred = set()
