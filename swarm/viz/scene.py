@@ -199,10 +199,9 @@ class SceneView:
     def _goals(self) -> None:
         """The goal poses of each group, from the scenario's goal resolver (config.Goal)."""
         s, size = self.server.scene, self.size
+        self.desired_formation: list[Any] = []  # handles of the desired formations drawn
         for gi, (g, grp) in enumerate(zip(self.sc.agents, self.groups)):
-            if g.goal is None:
-                continue
-            poses = g.goal.group_poses()
+            poses = g.goal.group_poses() if g.goal is not None else []
             if poses:
                 T = grp.body.pose(grp.body.initial_state(np.asarray(poses, dtype=float)))
                 q, p = wxyz(T[:, :3, :3]), T[:, :3, 3]
@@ -214,10 +213,35 @@ class SceneView:
                 if g.goal.path and len(p) > 1:
                     s.add_line_segments(f"/goals/{g.group}/path", np.stack([p[:-1], p[1:]], 1).astype(np.float32),
                                         group_colour(gi), thickness=1.5, thickness_units="screen")
-            if g.goal.reference is not None:  # the pose of the reference image (the UAV's F*)
+            self._desired_formation(g)
+            if g.goal is not None and g.goal.reference is not None:  # the pose of the reference image (the UAV's F*)
                 Tr = grp.body.pose(grp.body.initial_state(np.asarray([g.goal.reference], dtype=float)))
                 s.add_batched_axes(f"/goals/{g.group}/reference", wxyz(Tr[:, :3, :3]), Tr[:, :3, 3],
                                    axes_length=1.2 * size, axes_radius=0.03 * size)
+
+    def _desired_formation(self, g: Any) -> None:
+        """The layout a formation camera's goal image shows (its sensor's ``goal_formation``), as
+        ghost bodies of the robots' group with a dashed outline: the desired formation, up to the
+        rigid motion the law leaves free."""
+        for name, sensor in g.sensors.items():
+            form = sensor.get("goal_formation") if isinstance(sensor, dict) else None
+            target = next((i for i, h in enumerate(self.sc.agents) if h.group == sensor.get("group")), None) if form else None
+            if target is None:
+                continue
+            grp = self.groups[target]
+            f = np.asarray(form, dtype=float)
+            T = grp.body.pose(grp.body.initial_state(f)) if grp.body.planar else None
+            if T is None:
+                continue
+            q, p = wxyz(T[:, :3, :3]), T[:, :3, 3]
+            v, fc = body_mesh(grp.body.kind, grp.body.planar, self.size)
+            s = self.server.scene
+            self.desired_formation.append(s.add_batched_meshes_simple(
+                f"/goals/{g.group}/{name}/formation", v, fc, q, p, batched_colors=(90, 90, 90),
+                opacity=0.25, side="double", lod="off", cast_shadow=False, receive_shadow=False))
+            ring = np.vstack([p, p[:1]]).astype(np.float32)
+            s.add_line_segments(f"/goals/{g.group}/{name}/formation_outline", np.stack([ring[:-1], ring[1:]], 1),
+                                (90, 90, 90), thickness=1.0, thickness_units="screen")
 
     def _draw_names(self, pos: np.ndarray, info: list[dict[str, Any] | None] | None) -> None:
         """Move a robot's name when the robot has moved by 5% of its size since the name was

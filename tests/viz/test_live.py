@@ -312,3 +312,16 @@ def test_cli_no_hold_exits_at_the_end(tmp_path, capsys):
     assert f"live view: http://127.0.0.1:{port}" in out and "until Ctrl-C" not in out
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", port), timeout=2).close()
+
+
+def test_the_desired_formation_of_a_formation_camera_is_drawn_where_its_goal_image_puts_the_robots():
+    import msgspec
+
+    raw = msgspec.to_builtins(config.load("flying_camera_formation", ["sim.steps=2"]))
+    sim, v = make(raw)
+    try:
+        (h,) = v.scene.desired_formation
+        form = np.asarray(raw["agents"][0]["sensors"]["camera"]["goal_formation"])
+        np.testing.assert_allclose(np.asarray(h.batched_positions)[:, :2], form[:, :2], atol=1e-6)
+    finally:
+        sim.close("completed")
