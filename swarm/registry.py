@@ -141,3 +141,14 @@ def plugin_modules() -> list[str]:
             except Exception as e:  # noqa: BLE001 - reported by the discovery test
                 IMPORT_ERRORS[n] = f"{type(e).__name__}: {e}"
     return names
+
+
+def message_modules(specs: list[Any]) -> list[str]:
+    """The modules of every behaviour (and layer) of a run: imported where any agent runs, so that
+    every message type of the run is known to every agent's decoder (a flying camera's process
+    receives the robots' broadcasts too)."""
+    mods = []
+    for spec in specs:
+        mods.append(spec_behaviour_path(spec)[0])
+        mods.extend(layer.module for layer in spec.layers)
+    return list(dict.fromkeys(mods))

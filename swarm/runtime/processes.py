@@ -37,6 +37,7 @@ AgentStartError that says what to add.
 from __future__ import annotations
 
 import gc
+import importlib
 import multiprocessing as mp
 import os
 import select
@@ -64,8 +65,9 @@ MAIN_GUARD_EXIT = 213  # exit code of an agent process that found the main scrip
 
 
 def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes, seed: int, swarm_file: str,
-                 planes: list | None = None) -> None:
-    """Body of one agent process (``planes``: the scene its images are rendered from)."""
+                 planes: list | None = None, modules: list[str] | None = None) -> None:
+    """Body of one agent process (``planes``: the scene its images are rendered from; ``modules``:
+    the run's behaviour modules, whose message types may reach this agent)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     single_threaded()
     try:
@@ -75,6 +77,8 @@ def agent_worker(conn: Connection, module: str, qualname: str, spec_bytes: bytes
         if swarm.__file__ != swarm_file:
             raise ImportError(f"this agent process imported swarm from {swarm.__file__}, the coordinator from {swarm_file}")
         plugin_modules()  # reading records defined next to their sensors must decode here too
+        for m in modules or ():
+            importlib.import_module(m)
         spec = decode(spec_bytes)
         behaviour = load_behaviour_class(module, qualname)()
         behaviour.reset(spec, agent_rng(seed, spec.index))
@@ -222,18 +226,19 @@ class Processes(RemoteExecutor):
         """Create the agent processes (each then imports what the template has not and resets
         its behaviour, all at once); Ctrl-C meanwhile is raised once they all exist."""
         import swarm
-        from swarm.registry import spec_behaviour_path
+        from swarm.registry import message_modules, spec_behaviour_path
 
         ctx = mp.get_context(self.start_method)
         with _sigint_held():
             if self.start_method == "forkserver":
                 _start_template(_preload(specs))
+            modules = message_modules(specs)
             for spec in specs:
                 _block_sigint()
                 parent, child = ctx.Pipe(duplex=True)
                 module, qualname = spec_behaviour_path(spec)
                 p = ctx.Process(target=agent_worker, args=(child, module, qualname, encode(spec), seed, swarm.__file__,
-                                                           list(self.planes)),
+                                                           list(self.planes), modules),
                                 name=f"swarm-agent-{spec.id}", daemon=True)
                 p.start()
                 child.close()

@@ -40,13 +40,18 @@ from swarm.runtime.executors import AgentStartError, RemoteExecutor, agent_rng
 class AgentGroupWorker:
     """The body of one actor: the behaviours of a few agents, stepped in agent order."""
 
-    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None) -> None:
+    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None,
+                 modules: list[str] | None = None) -> None:
+        import importlib
+
         from swarm.registry import load_behaviour_class, plugin_modules
         from swarm.runtime.processes import single_threaded
         from swarm.sensing.images import AgentImages
 
         single_threaded()  # as in an agent process: the actors are the parallelism
         plugin_modules()  # reading records defined next to their sensors must decode here too
+        for m in modules or ():  # the run's behaviours: their message types may reach these agents
+            importlib.import_module(m)
         self.images = AgentImages(planes or [])  # the scene its agents' images are rendered from
         self.indices: list[int] = []
         self.behaviours = []
@@ -155,7 +160,7 @@ class RayExecutor(RemoteExecutor):
     def start(self, specs: list[AgentSpec], seed: int) -> None:
         import ray
 
-        from swarm.registry import spec_behaviour_path
+        from swarm.registry import message_modules, spec_behaviour_path
 
         if not ray.is_initialized():
             if self.address:
@@ -178,10 +183,11 @@ class RayExecutor(RemoteExecutor):
         per = self.agents_per_actor or max(1, math.ceil(n / cpus))
         self.chunks = [list(range(i, min(i + per, n))) for i in range(0, n, per)]
         remote = ray.remote(num_cpus=0)(AgentGroupWorker)
+        modules = message_modules(specs)
         self.actors = []
         for chunk in self.chunks:
             entries = [(*spec_behaviour_path(specs[i]), encode(specs[i])) for i in chunk]
-            self.actors.append(remote.options(name=None).remote(entries, seed, list(self.planes)))
+            self.actors.append(remote.options(name=None).remote(entries, seed, list(self.planes), modules))
         self._replies = frames.batch_reply_decoder()  # after spec_behaviour_path imported the behaviours' records
         # an actor's worker process starts and imports first: the agents' step timeout is not for that
         readies = self._gather([a.ready.remote() for a in self.actors], timeout=max(self.timeout, 60.0 + 5.0 * n))
