@@ -9,17 +9,21 @@ The public surface is small::
     env = swarm.env.parallel_env("heading_consensus")           # PettingZoo
 """
 
-from swarm.config import ConfigError, load
-
 __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
+    # imported on first use: a process that needs one submodule (an agent or echo worker started
+    # by spawn) does not pay for the scenario schema and the runtime
+    if name in ("ConfigError", "load"):
+        from swarm import config
+
+        return getattr(config, name)
     if name in ("Simulation", "RunLog", "load_run"):
         from swarm import runtime
 
         return getattr(runtime, name)
-    raise AttributeError(name)
+    raise AttributeError(f"module 'swarm' has no attribute {name!r}")
 
 
 __all__ = ["ConfigError", "Simulation", "RunLog", "load", "load_run"]

@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 import time
-from typing import Callable
+from typing import Callable, TextIO
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def _consensus(n: int, executor: str, steps: int = 100000):
     from swarm.runtime.tick import Simulation
 
     sc = config.load("heading_consensus", [f"agents[0].count={n}", f"sim.executor={executor}", f"sim.steps={steps}",
-                                          "metrics=[]", "agents[0].init.random.min_separation=0"])
+                                          "metrics=[]", "goal={}", "agents[0].init.random.min_separation=0"])
     sim = Simulation(sc)
     sim.reset()
     return sim
@@ -317,7 +318,7 @@ def _landmark_views() -> tuple[np.ndarray, np.ndarray]:
     from swarm import config
     from swarm.runtime.tick import Simulation
 
-    sim = Simulation(config.load("epipole_consensus", ["metrics=[]"]))
+    sim = Simulation(config.load("epipole_consensus", ["metrics=[]", "goal={}"]))
     sim.reset()
     obs, truths = sim.sensing.observe(sim.world, sim.sensing_rng)
     sim.close()
@@ -417,6 +418,51 @@ BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
 }
 
 
+# Typical seconds of each benchmark on a loaded 2-core machine, (with --quick, without): the
+# estimate printed before it starts (measured with `swarm bench --quick`; the full times follow
+# from each benchmark's measuring time, 4x that of --quick, plus its set-up).
+SECONDS: dict[str, tuple[float, float]] = {
+    "transports": (25, 60),
+    "ray_scaling": (90, 240),
+    "env_vs_mpe": (3, 8),
+    "tick_processes": (25, 80),
+    "processes_startup": (5, 20),
+    "world_sensing": (10, 35),
+    "inprocess_vs_mpe": (3, 8),
+    "matcher": (20, 85),
+    "render": (10, 40),
+}
+
+
+def default_names() -> list[str]:
+    """What a bare ``swarm bench`` runs: every benchmark but ray_scaling (it needs Ray and a
+    loopback-only namespace)."""
+    return [n for n in BENCHMARKS if n != "ray_scaling"]
+
+
+def unknown_benchmark(name: str) -> str | None:
+    """The one-line error for a benchmark name that is not in BENCHMARKS (with the closest name),
+    or None for a known one."""
+    if name in BENCHMARKS:
+        return None
+    from swarm.config import did_you_mean
+
+    return f"unknown benchmark {name!r}{did_you_mean(name, BENCHMARKS)} (known: {', '.join(BENCHMARKS)})"
+
+
+def estimate_s(name: str, quick: bool) -> float | None:
+    """The typical seconds of benchmark ``name`` (None: not known)."""
+    typical = SECONDS.get(name)
+    return None if typical is None else typical[0 if quick else 1]
+
+
+def duration(seconds: float | None) -> str:
+    """ "about 25 s", "about 2.5 min"; "time unknown" for None."""
+    if seconds is None:
+        return "time unknown"
+    return f"about {seconds:.0f} s" if seconds < 90 else f"about {seconds / 60:.1f} min"
+
+
 def format_rows(rows: list[dict]) -> str:
     if not rows:
         return "(no rows)"
@@ -426,11 +472,27 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join("  ".join(c[i].rjust(w[i]) for i in range(len(keys))) for c in cells)
 
 
-def run_benchmarks(names: list[str], quick: bool = False) -> dict[str, list[dict]]:
+def run_benchmarks(names: list[str], quick: bool = False, progress: TextIO | None = None) -> dict[str, list[dict]]:
+    """Run the benchmarks ``names`` in order; their tables go to stdout, and to ``progress``
+    (default stderr) one line before each starts, with its estimated time, and one when it is
+    done, with the time it took."""
+    from swarm.report import plural
+
+    progress = progress if progress is not None else sys.stderr
+    known = [e for e in (estimate_s(n, quick) for n in names) if e is not None]
+    mode = " --quick" if quick else ""
+    print(f"swarm bench{mode}: {plural(len(names), 'benchmark')}, {duration(sum(known) if known else None)} in all",
+          file=progress, flush=True)
     out = {}
-    for name in names:
-        print(f"== {name}", flush=True)
+    t_all = time.perf_counter()
+    for i, name in enumerate(names, 1):
+        print(f"[{i}/{len(names)}] {name}: {duration(estimate_s(name, quick))} ...", file=progress, flush=True)
+        t0 = time.perf_counter()
         rows = BENCHMARKS[name](quick)
+        took = time.perf_counter() - t0
+        print(f"== {name} ({took:.1f} s)", flush=True)
         print(format_rows(rows), flush=True)
+        print(f"[{i}/{len(names)}] {name}: done in {took:.1f} s", file=progress, flush=True)
         out[name] = rows
+    print(f"swarm bench{mode}: done in {time.perf_counter() - t_all:.1f} s", file=progress, flush=True)
     return out

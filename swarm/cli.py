@@ -204,12 +204,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from swarm.bench import BENCHMARKS, run_benchmarks
+    from swarm.bench import default_names, run_benchmarks, unknown_benchmark
 
-    names = args.names or [n for n in BENCHMARKS if n != "ray_scaling"]
+    if args.only and args.names:
+        raise UserError(f"bench: give --only NAME or names, not both (got --only {args.only} and {' '.join(args.names)})")
+    names = [args.only] if args.only else (args.names or default_names())
     for n in names:
-        if n not in BENCHMARKS:
-            raise UserError(f"unknown benchmark {n!r}; known: {', '.join(BENCHMARKS)}")
+        error = unknown_benchmark(n)
+        if error:
+            raise UserError(error)
     run_benchmarks(names, quick=args.quick)
     return 0
 
@@ -273,9 +276,13 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     rp.set_defaults(fn=cmd_replay)
 
-    b = sub.add_parser("bench", help="run the benchmarks (ratios against baselines in the same run)")
-    b.add_argument("names", nargs="*", help="benchmarks to run (default: all but ray_scaling)")
-    b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b = sub.add_parser("bench", help="run the benchmarks (ratios against baselines in the same run)",
+                       description="Speed as ratios against baselines measured in the same run. Before each "
+                       "benchmark a line on stderr gives its estimated time; the tables go to stdout.")
+    b.add_argument("names", nargs="*", metavar="NAME", help="benchmarks to run, in order (default: all but ray_scaling)")
+    b.add_argument("--only", metavar="NAME", help="run this one benchmark (e.g. tick_processes, matcher)")
+    b.add_argument("--quick", action="store_true",
+                   help="shorter measurements (the default set in about 2 minutes on 2 cores; noisier ratios)")
     b.set_defaults(fn=cmd_bench)
     return p
 
