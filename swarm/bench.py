@@ -34,6 +34,7 @@
 
 from __future__ import annotations
 
+import gc
 import multiprocessing as mp
 import os
 import sys
@@ -75,6 +76,7 @@ def _consensus(n: int, executor: str, steps: int = 100000):
                                           "metrics=[]", "goal={}", "agents[0].init.random.min_separation=0"])
     sim = Simulation(sc)
     sim.reset()
+    gc.freeze()  # as `swarm run` does after the reset: the run's long-lived objects out of the collector's walks
     return sim
 
 

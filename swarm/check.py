@@ -48,7 +48,19 @@ def _same(a: Any, b: Any) -> bool:
 
 
 def check_behaviour(scenario: str | config.Scenario, steps: int = 10, overrides: tuple[str, ...] = ()) -> int:
-    """Check every behaviour of ``scenario`` over ``steps`` ticks; returns the decisions checked."""
+    """Check every behaviour of ``scenario`` over ``steps`` ticks; returns the decisions checked.
+
+    The determinism check reseeds numpy's global RNG between the two replicas (a behaviour that
+    draws from it, not from its own generator, then decides differently); the caller's global RNG
+    state is restored on return."""
+    state = np.random.get_state()
+    try:
+        return _check_behaviour(scenario, steps, overrides)
+    finally:
+        np.random.set_state(state)
+
+
+def _check_behaviour(scenario: str | config.Scenario, steps: int, overrides: tuple[str, ...]) -> int:
     from swarm.runtime.tick import Simulation
 
     sc = config.load(scenario, overrides) if isinstance(scenario, str) else scenario

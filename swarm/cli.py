@@ -8,6 +8,7 @@ run folder keeps everything up to it; Ctrl-C exits with 130 and leaves the run l
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -84,6 +85,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from swarm.runtime.tick import AgentFailed, Simulation
 
     sc = _load(args)
+    if args.address and sc.sim.executor != "ray":
+        raise UserError(f"--address is the Ray cluster of the ray executor; this run's executor is {sc.sim.executor} "
+                        "(add --executor ray)")
     if sc.sim.executor == "ray":
         try:
             import ray  # noqa: F401
@@ -110,7 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UserError(f"run folder: {e}") from None
     log = RunLog(out, sc.record.every, sc.record.flush_every, sc.record.info)
     observers = [log] + ([viewer] if viewer is not None else [])
-    sim = Simulation(sc, observers=observers)
+    sim = Simulation(sc, observers=observers, ray_address=args.address)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -120,6 +124,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         sim.reset()
+        # what exists now lives for the whole run (world, landmarks, specs, imported modules):
+        # keep the cyclic collector from walking it again at every tick
+        gc.freeze()
         if viewer is not None:
             print(f"live view: {viewer.url}", flush=True)
         sim.run(progress=(lambda k: bar.update(1)) if bar else None)
@@ -305,8 +312,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd is None:
         p.print_help()
         return 0
-    if getattr(args, "address", None):
-        os.environ["SWARM_RAY_ADDRESS"] = args.address
     try:
         return args.fn(args)
     except (ConfigError, UserError) as e:

@@ -7,7 +7,7 @@ transport floors') does not import the whole runtime.
 from __future__ import annotations
 
 _HOMES = {
-    "Executor": "executors", "InProcess": "executors", "make_executor": "executors",
+    "Executor": "executors", "InProcess": "executors", "make_executor": "factory",
     "RunLog": "runlog", "load_run": "runlog",
     "AgentFailed": "tick", "Simulation": "tick", "StepResult": "tick",
 }

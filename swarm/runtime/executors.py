@@ -153,17 +153,3 @@ class InProcess(Executor):
                 out.append(None)
         return out
 
-
-def make_executor(name: str, **options) -> Executor:
-    """Executor by name: inprocess, processes, ray."""
-    if name == "inprocess":
-        return InProcess()
-    if name == "processes":
-        from swarm.runtime.processes import Processes
-
-        return Processes(**options)
-    if name == "ray":
-        from swarm.runtime.ray_executor import RayExecutor
-
-        return RayExecutor(**options)
-    raise ValueError(f"sim.executor: expected inprocess, processes or ray, got {name!r}")

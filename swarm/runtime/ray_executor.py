@@ -7,8 +7,8 @@ frames of the ``processes`` executor (swarm.runtime.frames); message routing sta
 The behaviours, their seeds and their inputs are the same as on the other executors, so the
 trajectories are the same to the bit.
 
-Address: ``--address ADDR`` (or ``SWARM_RAY_ADDRESS``) joins an existing cluster; without one a
-local Ray is started for the run (loopback node address, no dashboard) and shut down after. Ray
+Address: ``address`` (``swarm run --address ADDR``, ``Simulation(sc, ray_address=ADDR)``) joins
+an existing cluster; without one a local Ray is started for the run (loopback node address, no dashboard) and shut down after. Ray
 itself listens on more than loopback: to keep a local run to this machine, run it in a
 loopback-only network namespace (``unshare -n sh -c 'ip link set lo up; swarm run ...'``), as
 the tests do.
@@ -23,6 +23,7 @@ does not answer within ``timeout`` seconds (stopped, hung) fails its agents too 
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import socket
@@ -62,6 +63,9 @@ class AgentGroupWorker:
                 self.errors[len(self.behaviours)] = traceback.format_exc()
             self.behaviours.append(b)
         self._steps = frames.batch_step_decoder()
+        # this actor's process is ours: its modules and behaviours live for the run, so keep the
+        # cyclic collector off them (as an agent process does)
+        gc.freeze()
 
     def ready(self) -> bytes:
         return encode(["ready", {str(k): v for k, v in self.errors.items()}])
@@ -146,7 +150,7 @@ class RayExecutor(RemoteExecutor):
         if not ray_available():
             raise RuntimeError("the ray executor needs Ray: pip install 'swarm-vision[ray]'")
         self.agents_per_actor = agents_per_actor
-        self.address = address or os.environ.get("SWARM_RAY_ADDRESS") or None
+        self.address = address or None
         self.timeout = timeout
         self.actors: list = []
         self.chunks: list[list[int]] = []

@@ -22,7 +22,6 @@ every executor.
 
 from __future__ import annotations
 
-import gc
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Protocol
@@ -41,7 +40,8 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
-from swarm.runtime.executors import Executor, RemoteExecutor, make_executor
+from swarm.runtime.executors import Executor, RemoteExecutor
+from swarm.runtime.factory import make_executor
 
 STREAM_INIT, STREAM_SENSING, STREAM_LINKS, STREAM_GOALS = 1, 2, 3, 4
 
@@ -160,9 +160,11 @@ class Simulation:
     """A scenario, ready to run: world, sensing, router, executor and observers."""
 
     def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None,
-                 learners: frozenset[int] = frozenset()):
+                 learners: frozenset[int] = frozenset(), ray_address: str | None = None):
         self.scenario = scenario
         self.executor = executor
+        # the Ray cluster the ``ray`` executor joins (None: a local Ray for the run)
+        self.ray_address = ray_address
         self.observers = list(observers or [])
         # agents whose actions come from outside (the PettingZoo env's learners): their behaviour
         # may fail without taking their body out of the run (``behaviour_errors`` says why)
@@ -178,6 +180,7 @@ class Simulation:
             opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
             if sc.sim.executor == "ray":
                 opts["agents_per_actor"] = sc.sim.agents_per_actor
+                opts["address"] = self.ray_address
             self.executor = make_executor(sc.sim.executor, **opts)
         # on the parallel executors images are rendered where the agents run (the same bytes)
         self.deferred = isinstance(self.executor, RemoteExecutor) and sc.sim.render_in == "agents"
@@ -201,9 +204,6 @@ class Simulation:
         self.started = True
         for o in self.observers:
             o.start(self)
-        # What exists now lives for the whole run (world, landmarks, specs, imported modules):
-        # keep the cyclic collector from walking it again at every tick.
-        gc.freeze()
         return self.specs
 
     def goal_world(self) -> World:

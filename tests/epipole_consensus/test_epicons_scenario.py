@@ -126,7 +126,7 @@ def test_uncalibrated_beta_converges_from_a_half_circle():
 
 
 def test_same_bits_inprocess_and_processes():
-    from swarm.runtime.executors import make_executor
+    from swarm.runtime.factory import make_executor
 
     ov = SMALL + ["seed=0", "comms.loss=0.2", "agents[0].params.v=0.1", "agents[0].sensors.camera.noise_px=0.5"]
     a, _ = run(ov, 12)
