@@ -44,15 +44,12 @@ from typing import Annotated, Any, Literal
 import msgspec
 import yaml
 
+from agents.geometry import NonNeg, Pos, PosInt, Prob
 from swarm.errors import ConfigError
 from swarm.view_options import ViewOptions
 from swarm.world.landmarks import LandmarkSet
 from swarm.yaml_input import InputError, load_yaml_text, non_finite, read_yaml_file, short
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
-Prob = Annotated[float, msgspec.Meta(ge=0, le=1)]
-PosInt = Annotated[int, msgspec.Meta(gt=0)]
 NonNegInt = Annotated[int, msgspec.Meta(ge=0)]
 Name = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 
@@ -66,12 +63,12 @@ class Strict(msgspec.Struct, forbid_unknown_fields=True, omit_defaults=False):
 
 
 class Sim(Strict):
-    dt: Positive = 0.1
+    dt: Pos = 0.1
     steps: PosInt = 200
     substeps: PosInt = 1
     executor: Literal["inprocess", "processes", "ray"] = "inprocess"
     on_agent_failure: Literal["stop", "continue"] = "stop"
-    agent_timeout: Positive = 120.0
+    agent_timeout: Pos = 120.0
     agents_per_actor: NonNegInt = 0
     render_in: Literal["agents", "coordinator"] = "agents"  # parallel executors: where images are rendered
 
@@ -84,7 +81,7 @@ class WorldCfg(Strict):
 
 
 class Comms(Strict):
-    range: Positive = 1e9
+    range: Pos = 1e9
     loss: Prob = 0.0
     latency: NonNegInt = 0
 
@@ -194,7 +191,7 @@ class Scenario(Strict):
     agents: list[AgentGroup]
     description: str = ""          # one line for `swarm list`, for a newcomer
     source: str = ""               # the source document and section the scenario reproduces
-    runtime_s: Positive | None = None  # typical wall time of `swarm run NAME` on 2 cores (s), for `swarm list`
+    runtime_s: Pos | None = None  # typical wall time of `swarm run NAME` on 2 cores (s), for `swarm list`
     seed: NonNegInt = 0
     sim: Sim = msgspec.field(default_factory=Sim)
     world: WorldCfg = msgspec.field(default_factory=WorldCfg)

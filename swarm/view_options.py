@@ -16,8 +16,7 @@ from typing import Annotated, Sequence
 
 import msgspec
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+from agents.geometry import NonNeg, Pos
 
 # layer -> its checkbox in the panel; each is one top-level node of the scene (swarm/viz/scene.py)
 LAYERS: dict[str, str] = {
@@ -53,9 +52,9 @@ class ViewOptions(msgspec.Struct, forbid_unknown_fields=True):
     paused: bool = False
     select: str | None = None
     image_hz: Annotated[float, msgspec.Meta(gt=0, le=30)] = 2.0
-    robot_size: Positive | None = None
-    frustum_depth: Positive = 0.4
-    point_size: Positive = 0.05
+    robot_size: Pos | None = None
+    frustum_depth: Pos = 0.4
+    point_size: Pos = 0.05
     trail_points: Annotated[int, msgspec.Meta(ge=2, le=10000)] = 40
     budget: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.1
     hide: list[str] = []

@@ -63,6 +63,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, PosInt, Prob
 from agents.multi.epipole_geometry import assumed_intrinsics, mutual_nearest, relative_headings, slides_to_framework_rate
 from agents.observations import CameraReading, Observation
 from agents.spec import CameraSpec, Needs, SensorNeed
@@ -95,26 +96,26 @@ class EpipoleConsensus(Behaviour):
     messages = (EpipoleConsensusFeatures,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        K: Annotated[float, msgspec.Meta(gt=0)] = 0.3
+        K: Pos = 0.3
         v: float = 0.0
-        w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
-        beta: Annotated[float, msgspec.Meta(gt=0)] | None = None
+        w_max: Pos = 2.0
+        beta: Pos | None = None
         ambiguity: Literal["oriented", "slides"] = "oriented"
         pairing: Literal["synchronous", "latest"] = "synchronous"
         camera: str = "camera"
         features: Literal["landmarks", "image"] = "landmarks"
         detector: Literal["sift", "orb"] = "sift"
         max_features: Annotated[int, msgspec.Meta(ge=0)] = 800
-        landmark_desc_distance: Annotated[float, msgspec.Meta(gt=0)] = 0.6
+        landmark_desc_distance: Pos = 0.6
         min_inliers: Annotated[int, msgspec.Meta(ge=8)] = 12
-        min_inlier_ratio: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.3
-        ransac_threshold: Annotated[float, msgspec.Meta(gt=0)] = 1.0
-        ransac_iters: Annotated[int, msgspec.Meta(gt=0)] = 500
-        history: Annotated[int, msgspec.Meta(gt=0)] = 4
-        info_slots: Annotated[int, msgspec.Meta(gt=0)] = 12
+        min_inlier_ratio: Prob = 0.3
+        ransac_threshold: Pos = 1.0
+        ransac_iters: PosInt = 500
+        history: PosInt = 4
+        info_slots: PosInt = 12
         correspondences: Literal["descriptors", "labels"] = "descriptors"
         labels_from: str = "data_association"
-        relabel_distance: Annotated[float, msgspec.Meta(gt=0)] = 1.5
+        relabel_distance: Pos = 1.5
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

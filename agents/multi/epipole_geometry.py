@@ -63,6 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.geometry import wrap
 from agents.vision.features import match_descriptors
 from agents.vision.fundamental import segments
 
@@ -84,12 +85,6 @@ __all__ = [
     "assumed_intrinsics",
     "mutual_nearest",
 ]
-
-
-def wrap(a: float | np.ndarray) -> float | np.ndarray:
-    """Angle(s) wrapped to (-pi, pi]."""
-    out = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
-    return float(out) if np.ndim(out) == 0 else out
 
 
 def fold_half_pi(a: float | np.ndarray) -> float | np.ndarray:

@@ -64,6 +64,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, normalize_pixels, wrap
 from agents.markers import MARKER_PALETTE, tag_code
 from agents.multi.formation_robot import FlycamCommand
 from agents.observations import CameraReading, Observation
@@ -71,20 +72,12 @@ from agents.spec import GoalNeed, MarkerCameraSpec, Needs, SensorNeed
 from agents.vision.homography import similarity_homography, similarity_parameters, transfer
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
-
-
-def wrap(a: np.ndarray | float) -> np.ndarray | float:
-    """Angle(s) to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)
 
 
 def image_to_slide(uv: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) of a down-looking camera -> the deck's planar image frame (N, 2):
     p = (m_x, -m_y), m = K^-1 (u, v, 1) (see the module docstring)."""
-    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-    m = np.column_stack([uv, np.ones(len(uv))]) @ np.linalg.inv(np.asarray(K, dtype=float)).T
-    m = m[:, :2] / m[:, 2:3]
+    m = normalize_pixels(K, uv)
     return np.column_stack([m[:, 0], -m[:, 1]])
 
 

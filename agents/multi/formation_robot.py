@@ -18,12 +18,12 @@ command is applied unchanged. Sign convention: w > 0 turns counter-clockwise see
 
 from __future__ import annotations
 
-from typing import Annotated
 
 import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from comms.messages import Message
@@ -63,8 +63,8 @@ class FormationRobot(Behaviour):
     messages = (FlycamCommand,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        v_max: Annotated[float, msgspec.Meta(gt=0)] = 0.5
-        w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
+        v_max: Pos = 0.5
+        w_max: Pos = 2.0
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

@@ -44,6 +44,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, rot2, wrap
 from agents.multi.association.behaviour import PROTOCOL_MESSAGES, AssociationParams, node_config
 from agents.multi.association.matching import match_pair
 from agents.multi.association.node import AssociationNode
@@ -52,19 +53,10 @@ from agents.spec import Needs, RelativeRobotsSpec, SensorNeed, StereoSpec
 from comms.messages import Message
 
 
-def wrap(a):
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
-
-
-def rot(theta: float) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
 def to_common(pose: np.ndarray, xyz_body: np.ndarray) -> np.ndarray:
     """Body-frame points (n, 3) -> common frame, for the planar pose (x, y, theta) of the body."""
     out = np.array(xyz_body, dtype=float, copy=True).reshape(-1, 3)
-    out[:, :2] = xyz_body[:, :2] @ rot(pose[2]).T + pose[:2]
+    out[:, :2] = xyz_body[:, :2] @ rot2(pose[2]).T + pose[:2]
     return out
 
 
@@ -121,8 +113,8 @@ class MapMerging(Behaviour):
         ranges: str = "ranges"
         anchor: Annotated[int, msgspec.Meta(ge=0)] = 0
         max_landmarks: Annotated[int, msgspec.Meta(gt=0, le=4096)] = 160
-        stereo_gate: Annotated[float, msgspec.Meta(gt=0)] = 0.6
-        epipolar_px: Annotated[float, msgspec.Meta(gt=0)] = 2.0
+        stereo_gate: Pos = 0.6
+        epipolar_px: Pos = 2.0
         association: AssociationParams = msgspec.field(default_factory=AssociationParams)
 
     @classmethod
@@ -171,7 +163,7 @@ class MapMerging(Behaviour):
             self.pose[2] = float(np.angle(np.mean([np.exp(1j * (pj[2] - relative_heading(zij, zji))) for pj, zij, zji in nb])))
             self.informed = True
         th = self.pose[2] + float(np.mean([wrap(pj[2] - relative_heading(zij, zji) - self.pose[2]) for pj, zij, zji in nb]))
-        pos = np.mean([pj[:2] - 0.5 * (rot(th) @ zij - rot(pj[2]) @ zji) for pj, zij, zji in nb], axis=0)
+        pos = np.mean([pj[:2] - 0.5 * (rot2(th) @ zij - rot2(pj[2]) @ zji) for pj, zij, zji in nb], axis=0)
         self.pose = np.array([pos[0], pos[1], float(wrap(th))])
 
     def step(self, obs: Observation, inbox: list) -> Decision:

@@ -15,12 +15,12 @@ Action (flying_camera body, velocities in the yawed body frame: x forward, y lef
 
 from __future__ import annotations
 
-from typing import Annotated
 
 import msgspec
 import numpy as np
 
 from agents.base import Behaviour, Decision
+from agents.geometry import NonNeg
 from agents.observations import Observation
 from agents.spec import Needs
 from comms.messages import Message
@@ -34,7 +34,7 @@ class ScriptedFlight(Behaviour):
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
         yaw_rate: float = 0.0
-        period: Annotated[float, msgspec.Meta(ge=0)] = 0.0
+        period: NonNeg = 0.0
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

@@ -67,6 +67,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, Prob
 from agents.multi.fuzzy_follow import FuzzyFollowParams, flc
 from agents.multi.leader_tracker import LeaderTracker, planar, rectified_covariance
 from agents.observations import Observation, StereoReading
@@ -80,7 +81,6 @@ __all__ = [
     "blob_centre", "perceive", "relative_kinematics", "wheel_speeds",
 ]
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
 DEG = math.pi / 180.0
 
 
@@ -89,20 +89,20 @@ class StereoFollowerParams(msgspec.Struct, forbid_unknown_fields=True):
     tracker and detector settings."""
 
     controller: Literal["lyapunov", "fuzzy"] = "lyapunov"
-    d_d: Positive = 0.5  # 500 mm
-    k_ev: Positive = 0.36  # 360 mm/s
-    lambda_ev: Positive = 5.0  # 0.005 /mm
-    k_ew: Positive = 10.0 * DEG  # 10 deg/s
-    lambda_ew: Positive = 0.1 / DEG  # 0.1 /deg
+    d_d: Pos = 0.5  # 500 mm
+    k_ev: Pos = 0.36  # 360 mm/s
+    lambda_ev: Pos = 5.0  # 0.005 /mm
+    k_ew: Pos = 10.0 * DEG  # 10 deg/s
+    lambda_ew: Pos = 0.1 / DEG  # 0.1 /deg
     fuzzy: FuzzyFollowParams = msgspec.field(default_factory=FuzzyFollowParams)
     sensor: str = "stereo"
     cr_threshold: Annotated[int, msgspec.Meta(ge=0, le=255)] = 160
     kernel_size: Annotated[int, msgspec.Meta(ge=1)] = 5
     min_radius: Annotated[int, msgspec.Meta(ge=1)] = 4
     max_radius: Annotated[int, msgspec.Meta(ge=0)] = 90
-    min_fill: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.6
-    max_leak: Annotated[float, msgspec.Meta(ge=0, le=1)] = 0.25
-    max_row_gap: Positive = 3.0
+    min_fill: Prob = 0.6
+    max_leak: Prob = 0.25
+    max_row_gap: Pos = 3.0
     cos_min: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.2
     variant: Literal["project", "paper"] = "project"
     feedforward: Literal["kalman", "none"] | None = None  # None: kalman (project), none (paper)
@@ -112,9 +112,9 @@ class StereoFollowerParams(msgspec.Struct, forbid_unknown_fields=True):
     # disparity errors up to 0.12 px); the leader's acceleration spectral density (on the circle
     # v_T w_T = 0.028 m/s^2, which the tracker's model absorbs; this lets it follow the sine's
     # reversal); the leader's speed std at the first fix (it drives at 0.2 m/s)
-    sigma_px: Positive = 0.2  # px
-    accel_std: Positive = 0.05  # m/s^2 per sqrt(Hz)
-    speed_std0: Positive = 0.3  # m/s
+    sigma_px: Pos = 0.2  # px
+    accel_std: Pos = 0.05  # m/s^2 per sqrt(Hz)
+    speed_std0: Pos = 0.3  # m/s
 
     def __post_init__(self) -> None:
         paper = self.variant == "paper"

@@ -16,12 +16,12 @@ It sends no messages: the follower sees it only through its cameras.
 from __future__ import annotations
 
 import math
-from typing import Annotated
 
 import msgspec
 import numpy as np
 
 from agents.base import Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from comms.messages import Message
@@ -32,7 +32,7 @@ __all__ = ["LeaderSegment", "StereoLeader", "leader_command"]
 class LeaderSegment(msgspec.Struct, forbid_unknown_fields=True):
     """Drive at (v, w) until time ``until`` (s)."""
 
-    until: Annotated[float, msgspec.Meta(gt=0)]
+    until: Pos
     v: float
     w: float
 

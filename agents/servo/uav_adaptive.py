@@ -98,6 +98,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import NonNeg, Pos
 from agents.observations import Observation
 from agents.spec import BodySpec, CameraSpec, GoalNeed, ImuSpec, Needs, SensorNeed
 from agents.servo.uav_homography_errors import (
@@ -114,7 +115,6 @@ from agents.servo.uav_homography_errors import (
 )
 from comms.messages import Message
 
-PosFloat = Annotated[float, msgspec.Meta(gt=0)]
 
 
 def check_stability(k1: float, k2: float, k3: float, k4: float, k5: float, m: float) -> None:
@@ -225,19 +225,19 @@ class UavAdaptiveTracking(Behaviour):
         k3: float | None = None
         k4: float | None = None
         k5: float | None = None
-        gamma1: Annotated[float, msgspec.Meta(gt=0)] | None = None
-        gamma2: Annotated[float, msgspec.Meta(gt=0)] | None = None
-        gamma1_boost: Annotated[float, msgspec.Meta(gt=0)] | None = None  # gamma1 once |delta1| < boost_below
-        gamma2_boost: Annotated[float, msgspec.Meta(gt=0)] | None = None  # gamma2 once |delta1| < boost_below
-        boost_below: PosFloat = 0.05
+        gamma1: Pos | None = None
+        gamma2: Pos | None = None
+        gamma1_boost: Pos | None = None  # gamma1 once |delta1| < boost_below
+        gamma2_boost: Pos | None = None  # gamma2 once |delta1| < boost_below
+        boost_below: Pos = 0.05
         eq26_sign: Literal[1, -1] | None = None  # s in (-k4 + s T'/T) of eq (26): +1 printed
         omega_v_feedforward: bool | None = None  # add Omega^v' (backward difference over dt), neglected in (26)
         x_term: Literal["derived", "printed"] | None = None  # X of the appendix
         eps_estimate: Literal["eq10", "attitude"] | None = None  # eps from eq (10), or with the INS attitude
-        eps_filter: Annotated[float, msgspec.Meta(ge=0)] | None = None  # L (1/s) of the eps observer, 0: none
-        rho_hat0: PosFloat = 0.25
+        eps_filter: NonNeg | None = None  # L (1/s) of the eps observer, 0: none
+        rho_hat0: Pos = 0.25
         b_hat0: float = 0.0  # 0: 1 / rho_hat0, as in sec. V
-        period: PosFloat = 10.0  # duration of the desired image sequence (one turn), s
+        period: Pos = 10.0  # duration of the desired image sequence (one turn), s
         harmonics: Annotated[int, msgspec.Meta(ge=1)] = 2
         reference_yaw: float = 0.0  # heading of F* (known with the reference image)
         camera: str = "camera"

@@ -37,17 +37,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents.geometry import rot_z
 from agents.vision.homography import homography_dlt
 
 #: The framework's 'down' camera mount (swarm.sensing.pinhole.MOUNTS['down']): the paper's body
 #: frame expressed in the framework's body frame. Symmetric and its own inverse.
 M_DOWN = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 E3 = np.array([0.0, 0.0, 1.0])
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def paper_frame_of_reference(reference_yaw: float = 0.0) -> np.ndarray:

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import geometry
+from agents.geometry import skew, wrap
+
 __all__ = [
     "intrinsics",
     "skew",
@@ -33,7 +36,6 @@ __all__ = [
     "check_finite",
     "hartley_normalization",
     "planar_pose_in_target_frame",
-    "wrap_angle",
 ]
 
 
@@ -71,12 +73,6 @@ def null_vector(A: np.ndarray, rank: int, tol: float, problem: str) -> np.ndarra
 def intrinsics(ax: float, ay: float, u0: float, v0: float, skew_coef: float = 0.0) -> np.ndarray:
     """Camera matrix K = [[ax, s, u0], [0, ay, v0], [0, 0, 1]]."""
     return np.array([[ax, skew_coef, u0], [0.0, ay, v0], [0.0, 0.0, 1.0]])
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix [v]_x, so that skew(a) @ b == np.cross(a, b)."""
-    x, y, z = np.asarray(v, dtype=float).reshape(3)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def to_homogeneous(pts: np.ndarray) -> np.ndarray:
@@ -156,10 +152,9 @@ def project_points(
 
 
 def normalize_pixels(K: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Pixels (N, 2) -> normalised image coordinates (N, 2), i.e. K^-1 [u v 1]^T."""
-    uv = check_points("uv", uv, 2)
-    m = to_homogeneous(uv) @ np.linalg.inv(K).T
-    return m[:, :2] / m[:, 2:3]
+    """Pixels (N, 2) -> normalised image coordinates (N, 2), i.e. K^-1 [u v 1]^T (agents.geometry),
+    with the points checked (shape, finite)."""
+    return geometry.normalize_pixels(K, check_points("uv", uv, 2))
 
 
 def hartley_normalization(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,11 +173,6 @@ def hartley_normalization(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (pts - c) * s, T
 
 
-def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap an angle to (-pi, pi]."""
-    return np.arctan2(np.sin(a), np.cos(a))
-
-
 def planar_pose_in_target_frame(
     pose_xytheta: np.ndarray, target_xytheta: np.ndarray
 ) -> tuple[float, float, float]:
@@ -199,4 +189,4 @@ def planar_pose_in_target_frame(
     dx, dy = x - xt, y - yt
     fwd = np.cos(tht) * dx + np.sin(tht) * dy
     left = -np.sin(tht) * dx + np.cos(tht) * dy
-    return float(-left), float(fwd), float(wrap_angle(th - tht))
+    return float(-left), float(fwd), float(wrap(th - tht))

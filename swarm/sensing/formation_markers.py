@@ -30,6 +30,7 @@ from typing import Annotated, Any
 import msgspec
 import numpy as np
 
+from agents.geometry import Pos
 from agents.markers import MARKER_PALETTE, tag_code
 from agents.observations import CameraReading
 from agents.spec import MarkerCameraSpec
@@ -37,15 +38,14 @@ from swarm.sensing.pinhole import project, visible
 from swarm.sensing.sensors import Pinhole, PinholeParams
 from swarm.world.so3 import make_T, rot_z
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
 
 
 class FormationMarkerParams(PinholeParams, forbid_unknown_fields=True):
     kind: str = "formation_markers"
     group: str = "robot"
-    nose: Positive = 0.15
+    nose: Pos = 0.15
     code_dim: Annotated[int, msgspec.Meta(ge=4)] = 32
-    body_radius: Positive = 0.07
+    body_radius: Pos = 0.07
     goal_formation: list[list[float]] = []
 
     def __post_init__(self) -> None:

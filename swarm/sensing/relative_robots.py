@@ -14,17 +14,14 @@ each other when they communicate); landmark ids never are. The truth keeps the e
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import msgspec
 import numpy as np
 
+from agents.geometry import NonNeg, Pos
 from agents.observations import RelativeRobotsReading
 from agents.spec import RelativeRobotsSpec
 from swarm.sensing.sensors import Sensor
 
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
-Positive = Annotated[float, msgspec.Meta(gt=0)]
 
 
 class RelativeRobots(Sensor):
@@ -35,7 +32,7 @@ class RelativeRobots(Sensor):
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         kind: str = "relative_robots"
         noise: NonNeg = 0.05
-        max_range: Positive = 1e9
+        max_range: Pos = 1e9
 
     def record(self) -> RelativeRobotsSpec:
         return RelativeRobotsSpec(kind=self.kind, noise=self.p.noise, max_range=self.p.max_range)

@@ -25,7 +25,8 @@ from typing import Annotated, Any, Literal
 import msgspec
 import numpy as np
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
+from agents.geometry import Pos
+
 MaxCr = Annotated[int, msgspec.Meta(ge=128, le=255)] | None
 
 
@@ -33,17 +34,17 @@ class Floor(msgspec.Struct, tag="floor", tag_field="kind", forbid_unknown_fields
     size: tuple[float, float] = (20.0, 20.0)
     center: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
-    texels_per_metre: Positive = 60.0
+    texels_per_metre: Pos = 60.0
     max_cr: MaxCr = None
 
 
 class Wall(msgspec.Struct, tag="wall", tag_field="kind", forbid_unknown_fields=True):
     p0: tuple[float, float]
     p1: tuple[float, float]
-    height: Positive = 2.5
+    height: Pos = 2.5
     z0: float = 0.0
     seed: int = 0
-    texels_per_metre: Positive = 100.0
+    texels_per_metre: Pos = 100.0
     max_cr: MaxCr = None
 
 
@@ -60,13 +61,13 @@ class Plane(msgspec.Struct, tag="plane", tag_field="kind", forbid_unknown_fields
     axis_v: tuple[float, float, float] = (0.0, 1.0, 0.0)
     size: tuple[float, float] = (1.0, 1.0)
     seed: int = 0
-    texels_per_metre: Positive = 100.0
+    texels_per_metre: Pos = 100.0
     max_cr: MaxCr = None
 
 
 class RobotDiscs(msgspec.Struct, tag="robot_discs", tag_field="kind", forbid_unknown_fields=True):
     group: str
-    radius: Positive = 0.15
+    radius: Pos = 0.15
     colour: tuple[int, int, int] = (0, 0, 230)
     height: float = 0.01
 
@@ -76,7 +77,7 @@ class CarriedTarget(msgspec.Struct, tag="carried_target", tag_field="kind", forb
     (towards a follower), its centre ``height`` above the floor and ``offset`` along the heading."""
 
     group: str
-    radius: Positive = 0.1
+    radius: Pos = 0.1
     height: float = 0.4
     offset: float = -0.1
     colour: tuple[int, int, int] = (0, 0, 230)

@@ -18,16 +18,15 @@ y left, z up; theta counter-clockwise from +x.
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar
+from typing import ClassVar
 
 import msgspec
 import numpy as np
 
+from agents.geometry import Pos
 from agents.spec import BodySpec
 from swarm.world.so3 import expm_so3, make_T, orthonormalise, rot_z, rpy_to_R, skew, wrap
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
 
 BODIES: dict[str, type["BodyModel"]] = {}
 
@@ -162,8 +161,8 @@ class Unicycle(BodyModel):
     kind = "unicycle"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        v_max: Positive = 1.0
-        w_max: Positive = 2.0
+        v_max: Pos = 1.0
+        w_max: Pos = 2.0
         reverse: bool = True  # allow v < 0
 
     state_dim, action_dim, pose_dim = 3, 2, 3
@@ -204,9 +203,9 @@ class DiffDrive(BodyModel):
     kind = "diffdrive"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        wheel_radius: Positive = 0.0975
-        axle_length: Positive = 0.381
-        wheel_speed_max: Positive = 12.0
+        wheel_radius: Pos = 0.0975
+        axle_length: Pos = 0.381
+        wheel_speed_max: Pos = 12.0
 
     state_dim, action_dim, pose_dim = 3, 2, 3
     action_names = ("omega_l", "omega_r")
@@ -264,13 +263,13 @@ class Quadrotor(BodyModel):
     kind = "quadrotor"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        mass: Positive = 1.5
+        mass: Pos = 1.5
         inertia: tuple[float, float, float] = (0.4, 0.4, 0.6)
-        gravity: Positive = 10.0
+        gravity: Pos = 10.0
         input: str = "thrust"
-        thrust_max: Positive = 100.0
-        torque_max: Positive = 20.0
-        thrust_rate_max: Positive = 200.0
+        thrust_max: Pos = 100.0
+        torque_max: Pos = 20.0
+        thrust_rate_max: Pos = 200.0
 
         def __post_init__(self) -> None:
             if self.input not in ("thrust", "thrust_rate"):
@@ -390,8 +389,8 @@ class FlyingCamera(BodyModel):
     kind = "flying_camera"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        v_max: Positive = 1.0
-        w_max: Positive = 1.0
+        v_max: Pos = 1.0
+        w_max: Pos = 1.0
 
     state_dim, action_dim, pose_dim = 4, 4, 4
     action_names = ("vx", "vy", "vz", "wz")
@@ -438,8 +437,8 @@ class FreeCamera(BodyModel):
     kind = "free_camera"
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        v_max: Positive = 1.0
-        w_max: Positive = 1.0
+        v_max: Pos = 1.0
+        w_max: Pos = 1.0
 
     state_dim, action_dim, pose_dim = 12, 6, 6
     action_names = ("vx", "vy", "vz", "wx", "wy", "wz")

@@ -1,22 +1,13 @@
-"""Small SO(3) helpers, vectorised over a leading batch axis."""
+"""Small SO(3) helpers, vectorised over a leading batch axis (skew, rot_z and wrap are those of
+agents.geometry, the one home of the geometry agents and swarm share)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from agents.geometry import rot_z, skew, wrap
 
-def skew(w: np.ndarray) -> np.ndarray:
-    """sk(w) with sk(w) v = w x v; w (..., 3) -> (..., 3, 3)."""
-    w = np.asarray(w, dtype=float)
-    z = np.zeros(w.shape[:-1])
-    return np.stack(
-        [
-            np.stack([z, -w[..., 2], w[..., 1]], -1),
-            np.stack([w[..., 2], z, -w[..., 0]], -1),
-            np.stack([-w[..., 1], w[..., 0], z], -1),
-        ],
-        -2,
-    )
+__all__ = ["expm_so3", "make_T", "orthonormalise", "rot_z", "rpy_to_R", "skew", "wrap"]
 
 
 def expm_so3(w: np.ndarray) -> np.ndarray:
@@ -40,17 +31,6 @@ def orthonormalise(R: np.ndarray) -> np.ndarray:
     return u @ vt
 
 
-def rot_z(yaw: np.ndarray) -> np.ndarray:
-    """Rotation about +z by yaw (..., ) -> (..., 3, 3)."""
-    yaw = np.asarray(yaw, dtype=float)
-    c, s = np.cos(yaw), np.sin(yaw)
-    R = np.zeros(yaw.shape + (3, 3))
-    R[..., 0, 0], R[..., 0, 1] = c, -s
-    R[..., 1, 0], R[..., 1, 1] = s, c
-    R[..., 2, 2] = 1.0
-    return R
-
-
 def rpy_to_R(rpy: np.ndarray) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) for rpy (..., 3)."""
     rpy = np.asarray(rpy, dtype=float)
@@ -60,12 +40,6 @@ def rpy_to_R(rpy: np.ndarray) -> np.ndarray:
     rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cr, -sr], -1), np.stack([z, sr, cr], -1)], -2)
     ry = np.stack([np.stack([cp, z, sp], -1), np.stack([z, o, z], -1), np.stack([-sp, z, cp], -1)], -2)
     return rot_z(y) @ ry @ rx
-
-
-def wrap(a: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to (-pi, pi]."""
-    a = np.asarray(a, dtype=float)
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from agents.multi.map_merging import relative_heading, rot, stereo_local_map, to_common, wrap
+from agents.geometry import rot2, wrap
+from agents.multi.map_merging import relative_heading, stereo_local_map, to_common
 from swarm.config import load
 from swarm.runtime.tick import Simulation, build_world
 from swarm.sensing.sensors import make_sensor
@@ -22,8 +23,8 @@ def test_relative_heading_from_mutual_measurements(xi, yi, ti, xj, yj, tj):
     pi, pj = np.array([xi, yi]), np.array([xj, yj])
     if np.linalg.norm(pi - pj) < 1e-3:
         return
-    z_ij = rot(ti).T @ (pj - pi)
-    z_ji = rot(tj).T @ (pi - pj)
+    z_ij = rot2(ti).T @ (pj - pi)
+    z_ji = rot2(tj).T @ (pi - pj)
     assert abs(wrap(relative_heading(z_ij, z_ji) - (tj - ti))) < 1e-9
 
 
@@ -33,10 +34,10 @@ def test_to_common_moves_body_points_into_the_anchor_frame(xa, ya, ta, xi, yi, t
     rng = np.random.default_rng(0)
     world_pts = rng.uniform(-5, 5, (6, 3))
     body = world_pts.copy()
-    body[:, :2] = (world_pts[:, :2] - [xi, yi]) @ rot(ti)            # R_i^T (p - p_i)
-    pose_in_anchor = np.r_[rot(ta).T @ (np.array([xi, yi]) - [xa, ya]), ti - ta]
+    body[:, :2] = (world_pts[:, :2] - [xi, yi]) @ rot2(ti)            # R_i^T (p - p_i)
+    pose_in_anchor = np.r_[rot2(ta).T @ (np.array([xi, yi]) - [xa, ya]), ti - ta]
     expect = world_pts.copy()
-    expect[:, :2] = (world_pts[:, :2] - [xa, ya]) @ rot(ta)
+    expect[:, :2] = (world_pts[:, :2] - [xa, ya]) @ rot2(ta)
     assert np.allclose(to_common(pose_in_anchor, body), expect)
 
 

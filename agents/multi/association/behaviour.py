@@ -41,6 +41,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.multi.association import messages as assoc_messages
 from agents.multi.association.node import AssociationNode, NodeConfig
 from agents.observations import CameraReading, Observation
@@ -58,7 +59,7 @@ class AssociationParams(msgspec.Struct, forbid_unknown_fields=True):
     features: Literal["reading", "opencv"] = "reading"
     method: Literal["sift", "orb"] = "sift"
     max_features: Annotated[int, msgspec.Meta(gt=0, le=4096)] = 256
-    max_dist: Annotated[float, msgspec.Meta(gt=0)] = 0.6
+    max_dist: Pos = 0.6
     ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 1.0
     resolution: Literal["trees", "max_error_cut", "none"] = "max_error_cut"
     hello_every: Annotated[int, msgspec.Meta(ge=1)] = 4
