@@ -132,7 +132,7 @@ for _ in range(2):
 def bench_processes_startup(quick: bool = False) -> list[dict]:
     """Seconds until 12 heading_consensus agents are ready on the processes executor, in a fresh
     process (the template's start and imports included) and again in the same process; against
-    spawning every agent (the former start method; skipped with --quick). Goal: within 5 s."""
+    spawning every agent (start method spawn; skipped with --quick). Goal: within 5 s."""
     import subprocess
     import sys
 

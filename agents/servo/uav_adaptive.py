@@ -62,32 +62,30 @@ checks every term against finite differences of the closed loop):
   is stricter and is what we check. The yaw gain k5 is not given in the paper (default 1).
 
 ``variant: paper`` - sec. IV-V as printed: k1 = 2.5, gamma1 = 1/400, gamma2 = 1/80, eq (26) with
-+T'/T, the printed X, eps from eq (10), no observer, no gain step. What it does (measured in
-benchmarks/bench_uav.py, tables in benchmarks/out/uav_tables.md): from the sec. V start
-(5, 4, 12), 9 m from the circle, the first stage asks V^v = b^ k1/m delta1 ~ 20 m/s and the
-attitude loop tilts the body past 90 deg within 0.8 s: the world halts the flipped vehicle (the
-target has left the image at 0.3 s; with an unbounded image it flips at 0.7 s). k1 = 2.5 is
-infeasible from that start whatever the other settings; k1 = 1 with the derived X completes.
-Started within about 1 m of the circle the printed law tracks it with a standing 9 cm error and
-rho^ -> 1/3 (0.4 %), but b^ stays at 4: near the path delta1 ~ (m/k1) rho b~ w, so (15) gives
-b~' = -gamma1 (m/k1) rho |eps_d'|^2 b~, a time constant of 4.6e4 s with gamma1 = 1/400 (the
-measured drift matches it, from above and from below; a transient only adds gamma1 k1/m
-|delta1|^2 >= 0). Reading the gains as 400 and 80, or raising them from t = 0, flips the vehicle.
-Nothing in the derivation is missing: A, X, Y and (24) are exact (tests/uav/test_uav_terms.py).
++T'/T, the printed X, eps from eq (10), no observer, no gain step. Its limits, derived here and
+tabulated by benchmarks/bench_uav.py: from the sec. V start (5, 4, 12), 9 m from the circle, the
+first stage asks V^v = b^ k1/m delta1 of about 20 m/s, more than the attitude loop can give
+without tilting past 90 deg (the world halts a flipped vehicle), so k1 = 2.5 is infeasible from
+that start. Near the path delta1 ~ (m/k1) rho b~ w, so (15) reads b~' = -gamma1 (m/k1) rho
+|eps_d'|^2 b~: b^ adapts with the time constant 1 / (gamma1 (m/k1) rho |eps_d'|^2), about
+4.6e4 s with gamma1 = 1/400, and the printed law tracks the circle with a standing error. A, X, Y
+and (24) are exact (tests/uav/test_uav_terms.py).
 
-``variant: default`` - what the project changes, each measured by putting it back alone:
-k1 = 1.0 (T > 0 and the tilt below 90 deg in the transient); once |delta1| first falls below
-``boost_below`` the adaptation gains step up to 8 and 0.1 (without: b^ stays 4, 19 cm standing
-error); a gain that only increases keeps S3 of (23) non-increasing (d/dt of rho b~^2 /
-(2 gamma1) gains a term -rho b~^2 gamma1' / (2 gamma1^2) <= 0), so (24) still holds; eq (26)
-with -T'/T (the derivation; no measurable effect here, T' ~ 0 on a level circle); Omega^v' fed
-forward in (26) by a backward difference over the control period, so d/dt delta4 = -k4 delta4
-exactly (without: the estimates settle 3.5-4.7 % off); the derived X (the printed one flips the
-vehicle at 5.7 s); eps from the image with the INS attitude (``epsilon_known_attitude``: 3
-unknowns instead of the homography's 8, the attitude eq (10) already takes from the INS; at 1 px
-2.6x less depth noise); and an observer of eps on the kinematics (12) with the INS Omega and V,
-gain L = 2/s, so the per-frame noise no longer biases b^' = gamma1 delta1^T w upwards (a
-gamma1 k1/m |noise|^2 term). With no noise the default reaches errors below 0.1 % and 1 mm.
+``variant: default`` - the paper's law with these changes (the effect of each alone is tabulated
+by benchmarks/bench_uav.py):
+
+- k1 = 1.0: T > 0 and the tilt below 90 deg in the transient;
+- once |delta1| first falls below ``boost_below``, the adaptation gains step up to 8 and 0.1; a
+  gain that only increases keeps S3 of (23) non-increasing (d/dt of rho b~^2 / (2 gamma1) gains
+  a term -rho b~^2 gamma1' / (2 gamma1^2) <= 0), so (24) still holds;
+- eq (26) with -T'/T, as the derivation gives it;
+- Omega^v' fed forward in (26) by a backward difference over the control period, so that
+  d/dt delta4 = -k4 delta4 exactly;
+- the derived X (the printed one flips the vehicle);
+- eps from the image with the INS attitude (``epsilon_known_attitude``: 3 unknowns instead of
+  the homography's 8; eq (10) takes the attitude from the INS anyway);
+- an observer of eps on the kinematics (12) with the INS Omega and V, gain L = 2/s, so that the
+  per-frame noise does not bias b^' = gamma1 delta1^T w upwards (a gamma1 k1/m |noise|^2 term).
 """
 
 from __future__ import annotations

@@ -208,8 +208,9 @@ def descriptor_distances(d1: np.ndarray, d2: np.ndarray, method: str = "exact") 
 
 
 # unit roundoff of float32, and the size of one matrix product below which BLAS stays on one
-# thread (OpenBLAS: 2^19 multiply-adds; a threaded product of a few hundred rows on a busy 2-core
-# machine was measured 30x slower than the same product in single-threaded blocks)
+# thread (OpenBLAS: 2^19 multiply-adds): larger products are split into blocks of this size, so
+# that no product starts BLAS's thread pool, which on a loaded small machine only takes turns
+# with the agents (timed by `swarm bench --only matcher`)
 _U32 = float(np.finfo(np.float32).eps) / 2
 _BLOCK_MACS = 1 << 19
 _SCRATCH = threading.local()
