@@ -42,3 +42,15 @@ def composed_raw(n: int = 4, steps: int = 40, **sim) -> dict:
         }],
         "metrics": ["heading_spread"],
     }
+
+
+# The scenarios whose every test costs several seconds on 2 cores (rendered images, long stereo
+# runs): in tests parametrized over scenarios they go to the slow tier (`-m "not slow"` skips them).
+HEAVY_SCENARIOS = frozenset({"data_association_images", "epipole_consensus", "stereo_follow_circle", "stereo_follow_sine"})
+
+
+def by_weight(names):
+    """``names`` for ``pytest.mark.parametrize``, the heavy scenarios marked slow."""
+    import pytest
+
+    return [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY_SCENARIOS else n for n in names]

@@ -40,6 +40,7 @@ def instances(draw):
     return random_instance(np.random.default_rng(seed), n, m, noise=0.1), gate
 
 
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances(), st.sampled_from(["trees", "max_error_cut", "none"]))
 def test_distributed_equals_oracle_on_random_instances(inst_gate, resolution):
@@ -64,6 +65,7 @@ def test_instances_cover_spurious_rates_up_to_20_percent():
     assert rates[0] < 0.02 and 0.1 < rates[1] < 0.3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("latency", [0, 1, 2, 3])
 def test_latency_and_loss_give_the_centralised_labels(latency):
     """Latency 0..3 ticks, loss 0, 0.1, 0.3 (seeded), 4..30 robots with spurious links: labels
@@ -88,6 +90,7 @@ def test_latency_and_loss_give_the_centralised_labels(latency):
     assert inconsistent > 0                                         # the resolutions had work to do
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("latency, loss", [(0, 0.0), (1, 0.1), (3, 0.3)])
 def test_switching_graph_gives_the_centralised_labels_of_the_pairs_that_met(latency, loss):
     """Robots circling (links appear and disappear during the exchange): the association graph is
@@ -173,6 +176,7 @@ def test_links_gone_for_good_never_give_wrong_labels():
     assert n_final > 0
 
 
+@pytest.mark.slow
 def test_message_loss_costs_ticks_not_labels():
     inst = random_instance(np.random.default_rng(11), 10, 30, noise=0.1)
     cfg = NodeConfig(max_dist=1.3, resolution="trees")
@@ -198,6 +202,7 @@ def test_rounds_equal_the_largest_eccentricity(latency):
         assert nd.progress.rounds == ecc
 
 
+@pytest.mark.slow
 def test_max_error_cut_loses_fewer_good_links_than_trees():
     from agents.multi.association.offline import distributed_links
 
@@ -214,6 +219,7 @@ def test_max_error_cut_loses_fewer_good_links_than_trees():
     assert lost["max_error_cut"] < lost["trees"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n, m, gate, resolution", [(50, 12, 1.3, "max_error_cut"), (4, 200, 1.45, "trees"),
                                                     (30, 10, 1.45, "trees"), (4, 200, 1.3, "max_error_cut")])
 def test_corners_of_the_instance_range(n, m, gate, resolution):

@@ -39,6 +39,7 @@ def test_scenario_robots_detect_exactly_the_oracle_inconsistencies():
     assert any(o.conflicts.values())                                # the matcher did make mistakes here
 
 
+@pytest.mark.slow
 def test_inprocess_and_processes_give_identical_labels_and_metrics():
     net = ["sim.steps=40", "comms.latency=1", "comms.loss=0.3"]     # retransmissions, addressed catch-ups
     a = _run("inprocess", net)
@@ -112,6 +113,7 @@ def _final_metrics(overrides=()) -> dict:
     return r.metrics
 
 
+@pytest.mark.slow
 def test_latency_and_loss_keep_the_nominal_recall():
     """The shipped scenario at latency 1 and at loss 0.3 finishes within its 40 steps with the
     recall of the latency-0, loss-0 run (within 0.05)."""

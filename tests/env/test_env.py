@@ -13,6 +13,7 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 import swarm.env as E
 from swarm import config
 from swarm.registry import scenario_files
+from swarm_factories import by_weight
 
 CYCLES = 6
 
@@ -38,7 +39,7 @@ def no_warnings():
     assert not ours, [str(w.message) for w in ours]
 
 
-@pytest.mark.parametrize("name", env_scenarios())
+@pytest.mark.parametrize("name", by_weight(env_scenarios()))
 def test_pettingzoo_suite(name):
     par = partial(E.parallel_env, name, max_cycles=CYCLES)
     aec = partial(E.env, name, max_cycles=CYCLES)
@@ -137,6 +138,7 @@ def test_supersuit_vectorised_rollout():
     vec.close()
 
 
+@pytest.mark.slow
 def test_example_rollout_prints_both_returns_and_expert_wins():
     import subprocess
     import sys

@@ -22,6 +22,7 @@ SUITE = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("call", sorted(SUITE))
 @pytest.mark.parametrize("name", env_scenarios())
 def test_pettingzoo_suite_full_length(name, call):

@@ -4,6 +4,7 @@ headings, the slides' antipodal lock, and the invariants of the controller."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from epicons_helpers import K_CAM, PROPERTY, SIZE, camera_pose
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
@@ -67,6 +68,7 @@ def closed_loop(poses: np.ndarray, steps: int, K: float, dt: float, beta: float 
 positions = np.array([[0.0, 0.0], [2.0, 0.3], [0.7, 1.9], [-1.2, 1.0]])
 
 
+@pytest.mark.slow
 @settings(PROPERTY, max_examples=10)
 @given(st.lists(st.floats(-np.pi, np.pi), min_size=4, max_size=4))
 @example([0.0, 0.0, np.radians(-143.23944878), np.radians(57.29577951)])
@@ -82,6 +84,7 @@ def test_calibrated_consensus_from_random_headings(headings):
     assert np.degrees(circular_spread(hist[-1])) < 1.0, (np.degrees(hist[0]), np.degrees(hist[-1]))
 
 
+@pytest.mark.slow
 @settings(PROPERTY, max_examples=10)
 @given(st.lists(st.floats(-1.45, 1.45), min_size=4, max_size=4), st.floats(-np.pi, np.pi), st.sampled_from([120.0, 300.0, 400.0]))
 def test_uncalibrated_consensus_within_a_half_circle(offsets, centre, beta):
@@ -93,6 +96,7 @@ def test_uncalibrated_consensus_within_a_half_circle(offsets, centre, beta):
     assert np.degrees(circular_spread(hist[-1])) < 1.0, (beta, np.degrees(hist[0]), np.degrees(hist[-1]))
 
 
+@pytest.mark.slow
 def test_uncalibrated_law_can_stall_outside_a_half_circle():
     """Why the half-circle: with beta = 1.5 alpha and headings spread over 188 deg the distorted
     magnitudes balance at a non-consensus equilibrium (beta = alpha from the same start converges)."""

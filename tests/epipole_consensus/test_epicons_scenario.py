@@ -27,6 +27,7 @@ def static_run():
     return run(SMALL + ["seed=0", METRICS], 70)
 
 
+@pytest.mark.slow
 def test_invariants_at_every_step_noise_free(static_run):
     results, _ = static_run
     used = 0
@@ -54,6 +55,7 @@ def test_converges_below_one_degree_noise_free(static_run):
     assert spread_deg(results[-1]) < 1.0
 
 
+@pytest.mark.slow
 def test_half_pixel_noise_stays_within_bound():
     """0.5 px noise: the spread settles below 3 deg (measured ~0.5-1 deg, see the report)."""
     results, _ = run(SMALL + ["seed=0", "agents[0].sensors.camera.noise_px=0.5", METRICS], 70)
@@ -77,6 +79,7 @@ RENDERED = [
 ]
 
 
+@pytest.mark.slow
 def test_rendered_images_with_opencv_features():
     """Features from rendered images (SIFT on CameraReading.image, matched by descriptor): the
     spread of three robots falls from ~64 deg below 5 deg."""
@@ -87,6 +90,7 @@ def test_rendered_images_with_opencv_features():
     assert np.median([r.metrics["epipole_estimate_error"] for r in results[1:]]) < 8.0
 
 
+@pytest.mark.slow
 def test_calibrated_latest_pairing_matches_heading_consensus():
     """beta = alpha, robots' own current image with the neighbour's last one: the headings follow
     heading_consensus (compass headings exchanged) from the same initial poses, to 1e-6 rad."""
@@ -103,6 +107,7 @@ def test_calibrated_latest_pairing_matches_heading_consensus():
     assert 1e-6 < np.degrees(dev) < 5.0
 
 
+@pytest.mark.slow
 def test_switching_graph_with_message_loss():
     """20 % loss, robots driving at 0.3 m/s with a 2.5 m range: the comm graph switches, the
     union of usable links over time is connected and the headings reach 1 deg."""
@@ -116,6 +121,7 @@ def test_switching_graph_with_message_loss():
     assert spread_deg(results[-1]) < 1.0
 
 
+@pytest.mark.slow
 def test_uncalibrated_beta_converges_from_a_half_circle():
     results, _ = run(SMALL + ["seed=0", "agents[0].params.beta=320", "agents[0].init.random.low=[-1.5, -1.5, -1.4]",
                               "agents[0].init.random.high=[1.5, 1.5, 1.4]", METRICS], 70)
@@ -152,6 +158,7 @@ def test_image_features_need_render():
         run(SMALL + ["agents[0].params.features=image"], 1)
 
 
+@pytest.mark.slow
 def test_two_step_latency_keeps_the_invariants():
     """Messages two steps late: each robot pairs them with its own image of the same step."""
     results, _ = run(SMALL + ["seed=0", "comms.latency=2", METRICS], 90)

@@ -22,6 +22,7 @@ def _converged(out, shape=NOISE_FREE_SHAPE, orient=NOISE_FREE_ORIENT):
     assert abs(f["formation_scale"] - 1) < 0.02, f
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("shape,seed", [("square", 2), ("vee", 3), ("hexagon", 4)])
 def test_noise_free_robots_reach_the_formation_up_to_a_rigid_motion(shape, seed):
     out = run(raw(SHAPES[shape], steps=250, seed=seed))
@@ -30,17 +31,20 @@ def test_noise_free_robots_reach_the_formation_up_to_a_rigid_motion(shape, seed)
     assert abs(last["s"] - 1) < 0.01 and last["residual"] < 0.01  # the homography became rigid
 
 
+@pytest.mark.slow
 def test_twelve_robots_reach_a_grid_formation():
     f = grid(12, 0.5)
     out = run(raw(f, steps=250, seed=5, robot_init={"random": {"low": [-1.3, -1.0, -3.1], "high": [1.3, 1.0, 3.1], "min_separation": 0.3}}))
     _converged(out)
 
 
+@pytest.mark.slow
 def test_with_half_a_pixel_of_noise_the_error_stays_within_the_stated_bound():
     out = run(raw(SHAPES["hexagon"], steps=250, seed=4, noise_px=0.5, params={"eps_rho": 0.003}))
     _converged(out, NOISY_SHAPE, NOISY_ORIENT)
 
 
+@pytest.mark.slow
 def test_the_cameras_own_drift_and_yaw_do_not_prevent_convergence():
     motion = {"velocity": [0.2, 0.1, 0.0], "period": 12.0, "yaw_rate": 0.35}
     out = run(raw(SHAPES["hexagon"], steps=250, seed=4, motion=motion))
@@ -50,6 +54,7 @@ def test_the_cameras_own_drift_and_yaw_do_not_prevent_convergence():
     _converged(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("motion", [{"yaw_rate": 0.5}, {"velocity": [0.15, 0.1, 0.0], "period": 8.0, "yaw_rate": 0.3}])
 def test_a_drifting_or_yawing_camera_leaves_the_robots_paths_unchanged(motion):
     """H^d, with the scale removed about the robots' centroid, absorbs the camera's horizontal
@@ -67,6 +72,7 @@ def test_a_drifting_or_yawing_camera_leaves_the_robots_paths_unchanged(motion):
     _converged(b)
 
 
+@pytest.mark.slow
 def test_convergence_from_the_rendered_image_path():
     small = dict(fx=250.0, fy=250.0, u0=160.0, v0=120.0, width=320, height=240)  # a quarter of the pixels
     out = run(raw(SHAPES["square"], steps=50, seed=2, render=True, params={"detect": "image"}, **small))
@@ -87,6 +93,7 @@ def test_robots_that_hear_nothing_stop_and_wait_with_an_event(why):
     assert sorted(waiting) == [f"robot_{j}" for j in range(4)]  # once each, not every step
 
 
+@pytest.mark.slow
 def test_lost_messages_make_robots_wait_but_the_formation_is_still_reached():
     out = run(raw(SHAPES["vee"], steps=300, seed=3, comms={"range": 5.0, "loss": 0.3}))
     assert sum("stopped, waiting" in e for _, e in out["events"]) > 20

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from formation_case import SHAPES, raw
 
 from swarm import config
@@ -10,6 +11,7 @@ from swarm.runtime import RunLog, Simulation, load_run
 from swarm.viz.plots import plot_run
 
 
+@pytest.mark.slow
 def test_plot_writes_the_three_formation_figures_from_the_logged_quantities(tmp_path):
     sim = Simulation(config.validate(raw(SHAPES["square"], steps=30)), observers=[RunLog(tmp_path, flush_every=10)])
     sim.run()

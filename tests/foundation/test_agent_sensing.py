@@ -53,6 +53,7 @@ def _digest(results) -> str:
     return h.hexdigest()
 
 
+@pytest.mark.slow
 def test_images_rendered_in_the_agents_processes_give_the_same_bits():
     _, inproc = _run(_raw())
     sim, procs = _run(_raw(executor="processes"))
@@ -76,6 +77,7 @@ def test_a_camera_at_5_hz_under_a_10_hz_law_hands_each_frame_twice_with_its_age(
     assert all(d is not None and "w_i" in d.info for r in res for d in r.decisions)
 
 
+@pytest.mark.slow
 def test_the_frame_rate_gives_the_same_bits_on_every_executor():
     assert _digest(_run(_raw(steps=6, rate=5.0))[1]) == _digest(_run(_raw(steps=6, rate=5.0, executor="processes"))[1])
 

@@ -74,6 +74,7 @@ def test_only_and_names_together_is_a_user_error(capsys):
     assert len(capsys.readouterr().err.splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_a_real_benchmark_runs_from_the_command_line():
     # the cheapest real row, end to end (its scenario overrides still validate)
     r = subprocess.run([sys.executable, "-m", "swarm.cli", "bench", "--only", "inprocess_vs_mpe", "--quick"],

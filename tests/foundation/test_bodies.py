@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from swarm.world.bodies import make_body
 from swarm.world.so3 import wrap
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-1, 1), st.floats(-2, 2), st.floats(-3, 3))
 def test_unicycle_exact_step_matches_fine_euler(v, w, th):
@@ -49,6 +51,7 @@ def test_quadrotor_hovers_with_mg_and_falls_freely_without_thrust():
     assert np.isclose(x[0, 2], 12.0 - 0.5 * 10.0 * 1.0**2, atol=1e-6)  # z up, g = 10
 
 
+@pytest.mark.slow
 def test_quadrotor_torque_free_motion_keeps_R_on_SO3_and_conserves_momentum():
     q = make_body("quadrotor", {"inertia": (0.4, 0.5, 0.6)})
     x = q.initial_state(np.array([[0.0, 0.0, 5.0, 0.0]]))

@@ -88,6 +88,7 @@ def test_composition_gives_the_same_bits_in_process_and_in_processes():
     assert _digest(_run(raw)) == _digest(_run(raw, "processes"))
 
 
+@pytest.mark.slow
 def test_association_composed_with_a_consumer_of_its_labels():
     """[data_association, epipole_consensus]: consensus pairs neighbours' features by the
     association's final global labels (no pairwise matching of its own), so it has no link before

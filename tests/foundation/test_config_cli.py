@@ -85,6 +85,7 @@ def test_overrides_with_paths_and_yaml_values(tiny_raw, tmp_path):
         config.load(f, ["agents[3].count=1"])
 
 
+@pytest.mark.slow
 def test_cli_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, tiny_raw):
     tiny_raw["sim"]["dt"] = "fast"
     f = write(tmp_path, tiny_raw)

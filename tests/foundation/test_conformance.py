@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agents.base import Behaviour, Decision
-from swarm_factories import composed_raw, consensus_raw
+from swarm_factories import by_weight, composed_raw, consensus_raw
 from swarm import config
 from swarm.check import BehaviourCheckError, check_behaviour
 from swarm.registry import register_behaviour, scenario_files
@@ -47,7 +47,7 @@ def test_heading_consensus_passes():
     assert check_behaviour("heading_consensus", steps=5) == 5 * 12
 
 
-@pytest.mark.parametrize("name", sorted(scenario_files()))
+@pytest.mark.parametrize("name", by_weight(sorted(scenario_files())))
 def test_every_shipped_scenario_passes_the_kit(name):
     assert check_behaviour(name, steps=3) > 0
 

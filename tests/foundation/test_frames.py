@@ -4,6 +4,7 @@ generic codec gives, for every frame, including the ones that do not fit the typ
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from agents.base import Decision
@@ -72,6 +73,7 @@ def test_step_frames_decode_as_the_generic_codec(k, t, reads, oracle, inbox):
         assert isinstance(typed[0].oracle["truth"]["compass"], CompassReading)  # revived inside Any
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.lists(floats, min_size=1, max_size=4), messages,
        st.dictionaries(st.sampled_from(["w", "e", "probe"]), floats | st.builds(CompassReading, heading=floats), max_size=3),

@@ -97,6 +97,7 @@ def test_version_bare_command_and_help_for_every_option(capsys):
             assert action.help, f"swarm {name} {action.option_strings or action.dest}: no help text"
 
 
+@pytest.mark.slow
 def test_misspelt_scenario_names_and_keys_get_a_suggestion():
     r = subprocess.run([sys.executable, "-m", "swarm.cli", "run", "heading_consensu"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "did you mean 'heading_consensus'?" in r.stderr and len(r.stderr.splitlines()) == 1

@@ -65,6 +65,7 @@ def test_validate_names_what_is_missing_in_one_line(case, capsys):
     assert err == f"swarm: error: {message}\n"
 
 
+@pytest.mark.slow
 def test_through_the_real_entry_point_and_before_any_agent_starts(tmp_path):
     for args in (["validate", *CASES["missing sensor"][0]], ["run", *CASES["missing sensor"][0], "--quiet", "--executor", "processes"]):
         r = subprocess.run([sys.executable, "-m", "swarm.cli", *args], capture_output=True, text=True, cwd=tmp_path, timeout=60)

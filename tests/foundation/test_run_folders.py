@@ -30,6 +30,7 @@ def snapshot(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_a_second_run_into_the_same_out_is_refused_and_the_first_run_is_intact(tmp_path):
     f, out = scenario_file(tmp_path), tmp_path / "run"
     assert main(["run", f, "--quiet", "--out", str(out)]) == 0

@@ -94,6 +94,7 @@ def _wait_for_chunks(out: Path, n: int, timeout=60.0):
     raise AssertionError("no chunks written")
 
 
+@pytest.mark.slow
 def test_sigkill_keeps_everything_up_to_the_last_flush(tmp_path):
     raw = consensus_raw(n=4, steps=100000)
     raw["record"] = {"flush_every": 5}
@@ -116,6 +117,7 @@ def _children(pid: int) -> list[int]:
     return kids + [g for k in kids for g in _children(k)]
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_no_process_behind_and_a_readable_log(tmp_path):
     raw = consensus_raw(n=3, steps=100000, executor="processes")
     raw["record"] = {"flush_every": 5}

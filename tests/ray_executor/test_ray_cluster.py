@@ -14,6 +14,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 
 
+@pytest.mark.slow
 def test_a_two_node_cluster_runs_a_scenario_bit_identical_to_inprocess(tmp_path):
     pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
     if shutil.which("unshare") is None or shutil.which("ip") is None or \

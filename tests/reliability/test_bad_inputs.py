@@ -187,6 +187,7 @@ def _alarm(signum, frame):
     raise _Timeout()
 
 
+@pytest.mark.slow
 def test_at_least_a_hundred_bad_inputs_each_refused_in_one_line(tmp_path, capsys):
     cases = _cases(tmp_path)
     assert len(cases) >= 100, len(cases)
@@ -232,6 +233,7 @@ def test_a_quoted_string_stays_a_string_and_a_yaml11_float_reads_as_a_number(tmp
     assert sc.description == "inf" and sc.comms.loss == 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["a FIFO as the scenario file", "an alias bomb in a string field", "not UTF-8",
                                   "nested 500 levels", "a NUL byte", "a duplicate nested key", "2 MB of YAML"])
 def test_a_sample_through_the_real_entry_point(tmp_path, name):

@@ -69,6 +69,7 @@ def reference_states(tmp_path: Path, raw: dict, steps: int) -> np.ndarray:
     return load_run(tmp_path / "ref")["state_robot"]
 
 
+@pytest.mark.slow
 def test_sigkill_of_the_coordinator_leaves_no_process_and_the_log_up_to_its_last_flush(tmp_path):
     import misbehaving  # noqa: F401 - for the reference run
 
@@ -86,6 +87,7 @@ def test_sigkill_of_the_coordinator_leaves_no_process_and_the_log_up_to_its_last
     assert np.array_equal(run["state_robot"], reference_states(tmp_path, raw, n - 1))
 
 
+@pytest.mark.slow
 def test_sigstop_of_the_coordinator_pauses_the_run_and_sigcont_finishes_it_unchanged(tmp_path):
     import misbehaving  # noqa: F401
 
@@ -113,6 +115,7 @@ def _one_interrupted_line(p: subprocess.Popen) -> None:
     assert "Fatal Python error" not in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("moment", ["template starting", "agents starting"])
 def test_ctrl_c_while_the_agent_processes_start_is_one_line_and_leaves_nothing(tmp_path, moment):
     """12 agents (heading_consensus); Ctrl-C to the whole process group as soon as the first
@@ -132,6 +135,7 @@ def test_ctrl_c_while_the_agent_processes_start_is_one_line_and_leaves_nothing(t
     assert wait_gone(seen + descendants(p.pid)) == []
 
 
+@pytest.mark.slow
 def test_ctrl_c_from_the_terminal_mid_run(tmp_path):
     p, out = cli(tmp_path, slow_raw())
     wait_for(lambda: chunks(out) >= 2)

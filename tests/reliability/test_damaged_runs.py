@@ -196,6 +196,7 @@ def test_what_a_killed_run_leaves_is_read_without_complaint(good, tmp_path, caps
 SAMPLE = ["truncated last chunk", "meta.json count a string", "chunks that is a file", "summary.json a FIFO"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SAMPLE)
 def test_through_the_real_entry_point(good, tmp_path, name):
     _, damage, file = next(d for d in DAMAGES if d[0] == name)

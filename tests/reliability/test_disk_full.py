@@ -100,6 +100,7 @@ def _can_mount_tmpfs() -> bool:
                           capture_output=True).returncode == 0
 
 
+@pytest.mark.slow
 def test_a_real_full_disk_on_a_small_tmpfs(tmp_path):
     """The CLI writing its run to a 96 kB tmpfs (a mount namespace of its own) until it is full."""
     if not _can_mount_tmpfs():

@@ -35,6 +35,7 @@ def run_checks(part: str) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_a_killed_or_stopped_actor_and_a_wrong_shape_action_are_agent_failures():
     a = run_checks("actors")
     assert a["status"] == "completed" and a["rows"] == 11
@@ -48,6 +49,7 @@ def test_a_killed_or_stopped_actor_and_a_wrong_shape_action_are_agent_failures()
     assert a["probe"]["live"] == "" and "not a Ray cluster" in a["probe"]["silent"]
 
 
+@pytest.mark.slow
 def test_sigkill_of_a_ray_coordinator_keeps_the_log_and_ends_its_local_ray():
     b = run_checks("coordinator")
     assert "error" not in b, b

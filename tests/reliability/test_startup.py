@@ -45,6 +45,7 @@ print("finished")
 """
 
 
+@pytest.mark.slow
 def test_a_script_without_a_main_guard_is_told_what_to_add(tmp_path):
     script = tmp_path / "my_run.py"
     script.write_text(SCRIPT)
@@ -60,6 +61,7 @@ def test_a_script_without_a_main_guard_is_told_what_to_add(tmp_path):
     assert descendants(p.pid) == []
 
 
+@pytest.mark.slow
 def test_the_same_script_with_the_guard_runs(tmp_path):
     script = tmp_path / "my_run.py"
     script.write_text("def main():\n" + "".join(f"    {line}\n" for line in SCRIPT.strip().splitlines())
@@ -74,6 +76,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("address,says", [
     (f"127.0.0.1:{_free_port()}", "no Ray cluster there (Connection refused)"),
     ("localhost:port", "expected HOST:PORT"),

@@ -129,6 +129,7 @@ POSES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(POSES))
 def test_converges_noise_free_with_the_switching_sequence(key):
     pose, modes = POSES[key]
@@ -178,6 +179,7 @@ def test_metrics_report_the_ground_truth_errors_and_switches(tmp_path):
 NOISY = {"A": (POSES["A"][0], 0.08), "D_singular": (POSES["D_singular"][0], 0.10)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(NOISY))
 def test_half_pixel_noise_stays_within_the_stated_bound(key):
     pose, bound = NOISY[key]
@@ -190,6 +192,7 @@ RENDERED = ("agents[0].sensors.camera.render=true", "agents[0].params.features=i
             "agents[0].sensors.camera.image_noise=2.0", "seed=0")
 
 
+@pytest.mark.slow
 def test_converges_from_rendered_images_with_sift():
     # SIFT on rendered 640x480 images with 2 grey levels of noise (the Vision pipeline, no true
     # ids): measured 0.74 cm / 0.24 deg from B (2 min); from A 8.8 cm / 1.6 deg (the note's table)

@@ -46,6 +46,7 @@ POSES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(POSES))
 def test_converges_noise_free(key):
     pose, modes = POSES[key]
@@ -55,6 +56,7 @@ def test_converges_noise_free(key):
     assert r.infos[-1]["delta"] == 0.0 and np.isnan(r.infos[-1]["e23"])  # no epipoles at the goal
 
 
+@pytest.mark.slow
 def test_homography_block_fixes_the_heading_step_1_leaves():
     # step 1 cut to 1 s leaves the robot 0.17 rad off heading: a block that only drives h13 -> 0,
     # h33 -> 1 would stop on the circle through the goal, 5 m x sin(0.17) = 0.85 m away; g_t chosen
@@ -66,6 +68,7 @@ def test_homography_block_fixes_the_heading_step_1_leaves():
     assert abs(r.infos[20]["gt"]) > 50.0  # px: the heading correction is not small
 
 
+@pytest.mark.slow
 def test_converges_with_half_pixel_noise_to_the_stated_bound():
     # measured (benchmarks/bench_servo_laws.py, worst of 2 seeds, 5 poses): 0.3-1.9 cm, <= 0.24 deg
     # (1.9 cm at A); rendered images + SIFT from A, B: 0.03-0.48 cm. Before g_t was chosen from H

@@ -118,6 +118,7 @@ def test_gt_makes_the_predicted_final_heading_zero():
 POSES = {"A": [-4.0, 1.5, -0.2], "B": [-5.0, -1.0, 0.3], "E": [-4.0, 0.4, 0.2]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(POSES))
 def test_converges_noise_free(key):
     r = run_servo("servo_homography", POSES[key], steps=360)
@@ -131,12 +132,14 @@ def test_bad_trajectory_times_are_a_one_line_error():
         config.load("servo_homography", ["agents[0].params.T2=10"])
 
 
+@pytest.mark.slow
 def test_converges_with_half_pixel_noise_to_the_stated_bound():
     # measured (benchmarks/bench_servo_laws.py): 1.9-2.4 cm, 0.18-0.23 deg from four poses
     r = run_servo("servo_homography", POSES["A"], steps=330, overrides=("agents[0].sensors.camera.noise_px=0.5",))
     assert r.pos_err < 0.04 and r.head_err < 0.5, (r.pos_err, r.head_err)
 
 
+@pytest.mark.slow
 def test_converges_from_rendered_images_with_sift():
     # SIFT on rendered 640x480 images of the textured wall with 2 grey levels of noise: measured
     # 0.42 cm / 0.05 deg from A

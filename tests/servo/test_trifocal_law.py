@@ -99,6 +99,7 @@ def test_orientation_error_is_the_heading_at_the_position_goal(phi2):
 POSES = {"A": [-4.0, 1.5, -0.2], "C_large_lateral": [-3.0, 2.0, 0.0], "E_near_axis": [-4.0, 0.4, 0.2]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(POSES))
 def test_converges_noise_free(key):
     r = run_servo("servo_trifocal", POSES[key], steps=420)
@@ -115,6 +116,7 @@ def test_both_executors_give_identical_trajectories():
     np.testing.assert_array_equal(a.states, b.states)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key,seed", [("A", 0), ("C_large_lateral", 1), ("C_large_lateral", 5), ("E_near_axis", 0)])
 def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound(key, seed):
     # 0.5 px of a 1024 px panorama = 0.0031 rad. Measured at A 1.2-3.9 cm, <0.1 deg (seeds 0-5);
@@ -285,6 +287,7 @@ RENDERED = ("agents[0].sensors.bearing.render=true", "agents[0].params.features=
             "agents[0].sensors.bearing.render_every=2")
 
 
+@pytest.mark.slow
 def test_converges_from_rendered_panoramas_with_sift():
     # 512 x 96 px panoramas, 2 grey levels of image noise, a new image every 2nd tick (the
     # benchmark's 1024 x 192, every tick, is ~4x slower); measured 0.92 cm, 0.11 deg from A

@@ -22,6 +22,7 @@ def _step_sequence(tr, agent: str) -> list[int]:
     return [int(m.group(1)) for e in tr.events_of(agent) if (m := re.search(r"step (\d)", e))]
 
 
+@pytest.mark.slow
 def test_three_step_converges_in_order_and_keeps_the_target_in_view():
     """Three starts, the third on the goal's optical axis (5 cm off), where the slide's f has a double
     root (the singular start): all end within 2 cm and 1 deg, steps 1 -> 2 -> 3."""
@@ -34,6 +35,7 @@ def test_three_step_converges_in_order_and_keeps_the_target_in_view():
     assert tr.metric("fov_min_margin").min() > 0
 
 
+@pytest.mark.slow
 def test_five_step_converges_through_the_subgoals_and_keeps_the_target_in_view():
     tr = run("servo_fov_5step")
     pos, head = _final_errors(tr)
@@ -52,6 +54,7 @@ def test_three_step_from_the_five_step_starts_loses_the_target():
     assert tr.metric("fov_violations").max() > 0
 
 
+@pytest.mark.slow
 def test_three_step_with_pixel_noise():
     """0.5 px noise on the 40 target points: within 3 cm and 1 deg (measured: 1.5 cm, 0.25 deg)."""
     tr = run("servo_fov_3step", "agents[0].sensors.camera.noise_px=0.5")

@@ -14,6 +14,7 @@ ROT80 = "[0.1, -0.4, 1.05, -1.5708, 1.4, 0.0]"     # 80 deg about the optical ax
 ROT160 = "[-0.05, -0.3, 1.0, -1.5708, 2.8, 0.05]"  # 160 deg about the optical axis: near IBVS's singular pi
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["ibvs", "pbvs"])
 @pytest.mark.parametrize("pose", [DEFAULT, ROT80])
 def test_converges_noise_free(law, pose):
@@ -32,6 +33,7 @@ def test_lyapunov_function_never_increases(law):
     assert tr.metric("fov_violations").max() == 0
 
 
+@pytest.mark.slow
 def test_pbvs_straight_line_can_lose_features_ibvs_keeps_them():
     """004: 'PBVS's drawback: the features may leave the field of view'. From an 80 deg rotation about
     the optical axis PBVS's straight-line motion pushes target points out of the image; IBVS keeps
@@ -43,6 +45,7 @@ def test_pbvs_straight_line_can_lose_features_ibvs_keeps_them():
     assert p.metric("final_pose_error_6dof")[-1] < 0.02 and i.metric("final_pose_error_6dof")[-1] < 0.02
 
 
+@pytest.mark.slow
 def test_ibvs_retreats_near_a_rotation_of_pi_pbvs_does_not():
     """Near a rotation of pi about the optical axis the IBVS point trajectories are straight lines
     through the image centre, and the law drives the camera backwards (the known camera retreat):
@@ -53,6 +56,7 @@ def test_ibvs_retreats_near_a_rotation_of_pi_pbvs_does_not():
     assert p.metric("final_pose_error_6dof")[-1] < 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["ibvs", "pbvs"])
 def test_pixel_noise_bound(law):
     """0.5 px noise: the final error stays within 3 cm and 2 deg (measured about 1.3 cm, 0.7 deg)."""

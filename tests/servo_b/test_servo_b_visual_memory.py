@@ -7,6 +7,7 @@ import re
 from functools import lru_cache
 
 import numpy as np
+import pytest
 
 from servo_b_support import run
 
@@ -22,6 +23,7 @@ def short_run():
     return run("visual_memory_nav", *SHORT)
 
 
+@pytest.mark.slow
 def test_follows_the_key_images_in_order_and_stops_at_the_last():
     tr = short_run()
     keys = [int(m.group(1)) for e in tr.events_of("robot_0") if (m := re.search(r"key image (\d+)", e))]
@@ -36,6 +38,7 @@ def test_follows_the_key_images_in_order_and_stops_at_the_last():
     np.testing.assert_array_equal(tr.states[-1], tr.states[-5])
 
 
+@pytest.mark.slow
 def test_with_pixel_noise():
     """0.5 px noise: same key sequence, within 3 cm of the last key pose (measured ~1.3 cm on the full route)."""
     tr = run("visual_memory_nav", *SHORT, "agents[0].sensors.camera.noise_px=0.5")
@@ -46,6 +49,7 @@ def test_with_pixel_noise():
     assert tr.metric("servo_b_route_deviation").max() < 0.1
 
 
+@pytest.mark.slow
 def test_switches_when_the_image_error_starts_to_grow():
     """At each switch the (derotated) image error with the previous key image had passed its minimum."""
     tr = short_run()

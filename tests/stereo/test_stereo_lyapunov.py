@@ -94,6 +94,7 @@ def test_feedforward_of_the_leader_motion_removes_the_static_error(controller, w
     assert np.allclose(r["lead_d"][late], r["v"][late] * np.cos(r["phi"][late]), atol=1e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["lyapunov", "fuzzy"])
 def test_sinusoidal_leader_on_truth_both_variants(controller):
     """The whole sinusoidal run of Table 1 (412 s, the turn reversing at 200 s) on true

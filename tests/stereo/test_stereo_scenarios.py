@@ -21,6 +21,7 @@ def run_to(folder, sc):
     return load_run(folder)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["stereo_follow_circle", "stereo_follow_sine"])
 @pytest.mark.parametrize("controller", ["lyapunov", "fuzzy"])
 def test_follower_holds_the_distance_from_pixels(tmp_path, name, controller):
@@ -46,6 +47,7 @@ def test_follower_holds_the_distance_from_pixels(tmp_path, name, controller):
     assert np.all(run["info_lead_d"][1:, 1][late] > 0.15)  # the leader's 0.2 m/s, seen from the follower
 
 
+@pytest.mark.slow
 def test_the_paper_variant_from_pixels_trails_the_leader(tmp_path):
     """The paper variant (eq. 46 as printed, Hough centres): well behind d_d after the transient,
     about the 110 mm of the law on true measurements, give or take the Hough centres' error."""
@@ -81,6 +83,7 @@ def test_both_executors_give_identical_runs(tmp_path):
         assert a[key].tobytes() == b[key].tobytes(), key
 
 
+@pytest.mark.slow
 def test_the_figures_name_the_variant_and_draw_the_feedforward(tmp_path):
     from matplotlib.image import imread
 

@@ -44,6 +44,7 @@ def noisy():
     return run(["agents[0].sensors.camera.noise_px=1.0"], 2500)  # 50 s
 
 
+@pytest.mark.slow
 def test_default_with_1px_noise_converges_to_the_circle_and_tracks_it(noisy):
     t, err = noisy["t"], noisy["err"]
     assert noisy["end"] == "completed" and err[0] > 8.5  # starts at (5, 4, 12), 9 m from the circle
@@ -51,6 +52,7 @@ def test_default_with_1px_noise_converges_to_the_circle_and_tracks_it(noisy):
     assert err[t >= 40].max() < 0.05  # the acceptance bound of issue 20 (at 80 s in the benchmark)
 
 
+@pytest.mark.slow
 def test_default_with_1px_noise_identifies_rho_and_b(noisy):
     t = noisy["t"]
     assert np.abs(noisy["rho"][t >= 20] * 3 - 1).max() < 0.02
@@ -67,6 +69,7 @@ def test_paper_variant_from_the_sec_V_start_flips_within_a_second():
     assert any("target points seen" in e for e in r["events"])
 
 
+@pytest.mark.slow
 def test_paper_variant_on_the_circle_tracks_and_finds_rho_but_not_b():
     """Where the paper's claims hold: started on the circle the printed law tracks (with the
     standing error of b~ = 1) and rho_hat converges, b_hat stays at 4 (tau_b ~ 4.6e4 s)."""

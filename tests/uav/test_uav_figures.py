@@ -60,6 +60,7 @@ def test_figure_reference_lines_are_the_scenarios_true_values(runs, name, b, cen
     plt.close(fig)
 
 
+@pytest.mark.slow
 def test_swarm_plot_draws_the_three_paper_figures(runs):
     out = runs["shipped"].folder
     assert main(["plot", str(out)]) == 0

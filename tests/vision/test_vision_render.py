@@ -151,6 +151,7 @@ def _whole_frame(monkeypatch):
     monkeypatch.setattr(R, "_plane_window", lambda K, eu, ev, p0, pad, near, w, h: ((slice(0, h), slice(0, w)), False))
 
 
+@pytest.mark.slow
 def test_plane_windows_give_the_bytes_of_the_whole_frame(monkeypatch):
     """Random views of the vision scenes, some with planes behind or around the camera, inside the
     box, at a wall: the windowed renderer gives the bytes (image and depth) of the whole-frame one."""

@@ -27,6 +27,7 @@ def test_linear_estimate_recovers_tensor(seed):
     assert proportional_error(T, T_true) < 1e-6
 
 
+@pytest.mark.slow
 def test_linear_estimate_graceful_with_noise():
     errs = []
     for seed in range(8):

@@ -48,6 +48,7 @@ def robot_pixels(png: bytes) -> int:
     return int(close.sum())
 
 
+@pytest.mark.slow
 def test_live_view_renders_and_pause_stops_the_simulation(tmp_path):
     out = tmp_path / "run"
     port = free_port()
@@ -108,6 +109,7 @@ def colour_pixels(png: bytes, rgb: tuple[int, int, int], tol: int = 30) -> int:
     return int((np.abs(scene - np.array(rgb)).max(axis=-1) <= tol).sum())
 
 
+@pytest.mark.slow
 def test_a_tab_opened_after_the_run_finds_the_panel_and_the_scene(tmp_path):
     """After the run the view stays (one line says so); a tab opened then shows the panel (status,
     playback, every layer's checkbox, the agent), the scene (robots drawn) and no -0; unticking

@@ -15,12 +15,13 @@ from swarm.runtime.tick import Simulation
 from swarm.viz import plots
 
 from figure_rules import problems
+from swarm_factories import by_weight
 
 # a few ticks each: enough for every series to have two points; the rendering scenarios are slow
 STEPS = {"data_association_images": 3, "stereo_follow_circle": 4, "stereo_follow_sine": 4}
 
 
-@pytest.mark.parametrize("name", sorted(scenario_files()))
+@pytest.mark.parametrize("name", by_weight(sorted(scenario_files())))
 def test_every_figure_of_a_shipped_scenario_follows_the_rules(tmp_path, name):
     sc = config.load(name, [f"sim.steps={STEPS.get(name, 8)}"])
     sim = Simulation(sc, observers=[RunLog(tmp_path / "run", 1, 50)])

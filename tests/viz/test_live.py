@@ -270,6 +270,7 @@ def test_without_hold_the_view_closes_with_the_run(raw):
         socket.create_connection(("127.0.0.1", v.port), timeout=2).close()
 
 
+@pytest.mark.slow
 def test_cli_holds_the_view_after_the_run_until_ctrl_c(tmp_path):
     import signal
     import subprocess

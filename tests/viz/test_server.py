@@ -40,6 +40,7 @@ def test_a_bad_host_or_port_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys
     assert not out.exists() and "live view" not in captured.out  # the run never started
 
 
+@pytest.mark.slow
 def test_the_real_entry_point_does_not_hang_on_a_bad_port(tmp_path):
     cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", "99999", "--quiet",
            "--steps", "3", "--out", str(tmp_path / "run")]

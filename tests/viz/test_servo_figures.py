@@ -47,6 +47,7 @@ def test_switch_times_with_and_without_the_change_from_nan():
     assert switch_times(t, np.zeros(6)).size == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario,steps,names", [
     ("servo_homography", 40, ["servo_homography_robot_0.png"]),
     ("servo_fov_3step", 40, ["servo_fov_3step_paths.png", "servo_fov_3step_homography.png", "servo_fov_3step_image.png"]),
