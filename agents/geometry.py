@@ -29,7 +29,7 @@ NonNeg = Annotated[float, msgspec.Meta(ge=0)]
 PosInt = Annotated[int, msgspec.Meta(gt=0)]
 """An int > 0 (a count, a period in steps)."""
 Prob = Annotated[float, msgspec.Meta(ge=0, le=1)]
-"""A probability in [0, 1]."""
+"""A probability or a fraction in [0, 1]."""
 
 _TWO_PI = 2.0 * math.pi
 

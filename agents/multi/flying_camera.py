@@ -73,7 +73,6 @@ from agents.vision.homography import similarity_homography, similarity_parameter
 from comms.messages import Message
 
 
-
 def image_to_slide(uv: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) of a down-looking camera -> the deck's planar image frame (N, 2):
     p = (m_x, -m_y), m = K^-1 (u, v, 1) (see the module docstring)."""

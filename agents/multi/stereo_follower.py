@@ -15,9 +15,8 @@ Perception, all from pixels, per control period (the paper's 0.3 s):
   Hough transform then returns a smaller inscribed circle off the ellipse's centre, and
   detect_target's own refinement (centroid of the mask within 1.15 r of that circle) stays
   biased towards it, by a different amount in each eye (the two centres land on different rows,
-  which the row check reads as a mismatch). The
-  whole blob's centroid is the ellipse's centre (the image of the disc's centre up to a
-  second-order perspective term, the same in both eyes).
+  which the row check reads as a mismatch). The whole blob's centroid is the ellipse's centre
+  (the image of the disc's centre up to a second-order perspective term, the same in both eyes).
 
 Frames. The framework: world x east, y north, z up, theta CCW; camera OpenCV (x right, y down,
 z forward); body x forward, y left. The paper (eq. 1, xdot = v cos(phi)) writes the relative

@@ -114,7 +114,6 @@ from agents.servo.uav_homography_errors import (
 from comms.messages import Message
 
 
-
 def check_stability(k1: float, k2: float, k3: float, k4: float, k5: float, m: float) -> None:
     """Conditions (30)-(33) of 001 (and k5 > 0 of eq 28); ValueError naming the gain."""
     for name, k, eq in (("k1", k1, 30), ("k2", k2, 31), ("k3", k3, 32), ("k5", k5, 28)):

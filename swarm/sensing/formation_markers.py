@@ -39,7 +39,6 @@ from swarm.sensing.sensors import Pinhole, PinholeParams
 from swarm.world.so3 import make_T, rot_z
 
 
-
 class FormationMarkerParams(PinholeParams, forbid_unknown_fields=True):
     kind: str = "formation_markers"
     group: str = "robot"

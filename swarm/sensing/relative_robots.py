@@ -23,7 +23,6 @@ from agents.spec import RelativeRobotsSpec
 from swarm.sensing.sensors import Sensor
 
 
-
 class RelativeRobots(Sensor):
     """Noisy planar positions of the other robots in range, in the body frame."""
 

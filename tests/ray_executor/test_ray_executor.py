@@ -26,7 +26,6 @@ def _can_unshare() -> bool:
 
 
 
-
 @pytest.mark.slow
 def test_ray_matches_inprocess_to_the_bit_and_reports_a_dead_actor_by_agent():
     pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
