@@ -31,6 +31,17 @@ Optional
                   numbers it perceives in them (e.g. found, d, phi of a detected target); the
                   PettingZoo env puts them in the agent's observation, since images do not fit a
                   flat vector.
+    ``step_batch`` classmethod ``step_batch(agents, obs, inbox) -> agents.batch.BatchDecision``:
+                  one step of all the agents of a group at once, for groups of thousands. ``agents``
+                  the group's behaviours (reset one by one as usual: their state is the agents'
+                  state; row j is ``agents[j]``), ``obs`` an ``agents.batch.StackedObservation``,
+                  ``inbox`` a ``comms.columns.ColumnarInbox``; it returns stacked actions, the
+                  outbox as message columns, info as columns. Row j must be, to the bit, what
+                  ``agents[j].step`` gives on the same input (the per-agent step is the reference);
+                  it changes no agent's state unless it returns (when it raises, the executor steps
+                  those agents one by one instead). The inprocess executor runs it for every group
+                  whose behaviour has one (a Ray actor or a process holding a group can do the
+                  same); agents out of the run are rows whose results are dropped.
 
 Rules: no globals, no wall clock, no I/O; all randomness from the ``rng`` given to ``reset``. A
 behaviour learns its neighbours from what it receives. ``Decision.info`` carries the law's own
@@ -42,7 +53,7 @@ in the same step (``obs.upstream[layer name]``); they are neither logged nor sen
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 import msgspec
 import numpy as np
@@ -115,6 +126,8 @@ class Behaviour:
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         raise NotImplementedError
+
+    step_batch: ClassVar[Callable[..., Any] | None] = None  # optional; see the module docstring
 
     perception_names: ClassVar[tuple[str, ...]] = ()
 

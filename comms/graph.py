@@ -13,7 +13,6 @@ Example::
 
 from __future__ import annotations
 
-import builtins
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -29,12 +28,18 @@ _DENSE_MAX = 64  # up to this many agents the disk graph comes from a dense dist
 
 @dataclass(frozen=True, eq=False)
 class CommGraph:
-    """Undirected graph over agents 0..n-1; ``edges`` is (E, 2) int with i < j, sorted."""
+    """Undirected graph over agents 0..n-1; ``edges`` is (E, 2) int with i < j, sorted.
+
+    The neighbours are held in compressed rows (CSR): the neighbours of agent i are
+    ``indices[indptr[i]:indptr[i + 1]]``, sorted; nothing is kept per agent, so building a graph
+    of thousands of robots is a few array operations.
+    """
 
     n: int
     edges: np.ndarray
     range: float = float("inf")
-    _nbrs: tuple[np.ndarray, ...] = field(default=(), repr=False)
+    indptr: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64), repr=False)
+    indices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)
 
     @staticmethod
     def from_positions(positions: np.ndarray, range: float, active: np.ndarray | None = None) -> "CommGraph":
@@ -50,51 +55,79 @@ class CommGraph:
             edges = np.zeros((0, 2), dtype=np.int64)
         elif n <= _DENSE_MAX:
             # a few dozen robots: one distance matrix is cheaper than building a tree, and its
-            # upper triangle comes out already sorted (i < j, row-major)
+            # nonzeros come out already sorted (row-major: by row, then column)
             d = pos[:, None, :] - pos[None, :, :]
             close = np.sqrt(np.einsum("ijk,ijk->ij", d, d)) <= range
             np.fill_diagonal(close, False)
             if active is not None:
                 close &= active[:, None] & active[None, :]
-            r, c = np.nonzero(close)  # row-major: by row, then column
-            bounds = np.searchsorted(r, np.arange(n + 1)).tolist()
-            nbrs = tuple(c[bounds[i] : bounds[i + 1]] for i in builtins.range(n))
+            r, c = np.nonzero(close)
             upper = r < c
             edges = np.stack([r[upper], c[upper]], -1).astype(np.int64)
-            return CommGraph(n=n, edges=edges, range=range, _nbrs=nbrs)
+            indptr = np.zeros(n + 1, np.int64)
+            np.cumsum(np.bincount(r, minlength=n), out=indptr[1:])
+            return CommGraph(n=n, edges=edges, range=range, indptr=indptr, indices=c.astype(np.int64))
         else:
             edges = cKDTree(pos).query_pairs(range, output_type="ndarray").astype(np.int64)
-        if active is not None and len(edges):
-            keep = active[edges[:, 0]] & active[edges[:, 1]]
-            edges = edges[keep]
+            if active is not None and len(edges):
+                edges = edges[active[edges[:, 0]] & active[edges[:, 1]]]
+            return CommGraph._from_unique_pairs(n, edges, range)
         return CommGraph.from_edges(n, edges, range)
 
     @staticmethod
     def from_edges(n: int, edges: np.ndarray, range_: float = float("inf")) -> "CommGraph":
+        """The graph of undirected ``edges`` (pairs in any order; duplicates are dropped)."""
         e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         if len(e):
             e = np.sort(e, axis=1)
             e = e[np.lexsort((e[:, 1], e[:, 0]))]
             e = e[np.r_[True, np.any(e[1:] != e[:-1], axis=1)]]  # drop duplicates
-        order_src = np.concatenate([e[:, 0], e[:, 1]])
-        order_dst = np.concatenate([e[:, 1], e[:, 0]])
-        idx = np.lexsort((order_dst, order_src))
-        src, dst = order_src[idx], order_dst[idx]
-        bounds = np.searchsorted(src, np.arange(n + 1))
-        nbrs = tuple(dst[bounds[i] : bounds[i + 1]] for i in range(n))
-        return CommGraph(n=n, edges=e, range=range_, _nbrs=nbrs)
+        return CommGraph._from_unique_pairs(n, e, range_)
+
+    @staticmethod
+    def _from_unique_pairs(n: int, e: np.ndarray, range_: float) -> "CommGraph":
+        """From distinct pairs (i, j), i < j, in any order: the sorted edge list and the rows."""
+        if not len(e):
+            return CommGraph(n=n, edges=np.zeros((0, 2), np.int64), range=range_, indptr=np.zeros(n + 1, np.int64),
+                             indices=np.zeros(0, np.int64))
+        key = e[:, 0] * n + e[:, 1]  # i * n + j: sorting the keys sorts by (i, j)
+        key.sort()
+        edges = np.stack([key // n, key % n], -1)
+        both = np.concatenate([key, edges[:, 1] * n + edges[:, 0]])  # every edge both ways
+        both.sort()
+        src, dst = np.divmod(both, n)
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+        return CommGraph(n=n, edges=edges, range=range_, indptr=indptr, indices=dst)
 
     def neighbours(self, i: int) -> np.ndarray:
         """Sorted indices of the one-hop neighbours of agent i."""
-        return self._nbrs[i]
+        return self.indices[self.indptr[i] : self.indptr[i + 1]]
 
     def degree(self) -> np.ndarray:
-        return np.array([len(a) for a in self._nbrs], dtype=np.int64)
+        return np.diff(self.indptr)
 
     def has_edge(self, i: int, j: int) -> bool:
-        a = self._nbrs[i]
+        a = self.neighbours(i)
         k = np.searchsorted(a, j)
         return bool(k < len(a) and a[k] == j)
+
+    def has_edges(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """``has_edge`` for arrays of pairs (i, j), at once."""
+        i, j = np.asarray(i, np.int64), np.asarray(j, np.int64)
+        keys = self.directed_keys
+        at = np.minimum(np.searchsorted(keys, i * self.n + j), max(len(keys) - 1, 0))
+        return (keys[at] == i * self.n + j) if len(keys) else np.zeros(len(i), bool)
+
+    @cached_property
+    def rows(self) -> np.ndarray:
+        """The row of each entry of ``indices``: (rows[p], indices[p]) are the directed edges."""
+        return np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.indptr))
+
+    @cached_property
+    def directed_keys(self) -> np.ndarray:
+        """``i * n + j`` of every directed edge, sorted (the rows, flattened)."""
+        return self.rows * self.n + self.indices
 
     @cached_property
     def adjacency(self) -> sp.csr_matrix:

@@ -13,11 +13,21 @@
   landmarks, against the bare numpy kernel of the same maths (one batched projection, culling,
   noise, raster order and per-robot split of pixels and descriptors, compass, unicycle step,
   cKDTree pairs). Goal: within 1.5x.
-- ``env_vs_mpe``: the PettingZoo env's agent-steps/s at N = 30 against mpe2's simple_spread_v3.
+- ``env_vs_mpe``: the PettingZoo env's agent-steps/s at N = 30 against mpe2's simple_spread
+  (simple_spread_v4 in current mpe2, v3 in older releases; ``pip install -e '.[bench]'``).
 - ``ray_scaling``: ticks/s at N = 8, 64, 256 on ray grouped, ray one actor per agent and
   processes (run it under ``unshare -n``: Ray binds beyond loopback).
 - ``inprocess_vs_mpe``: agent-steps per second of the inprocess executor at N = 30 against
-  PettingZoo MPE's simple_spread_v3 (package mpe2) at N = 30. Goal: at least 10x.
+  PettingZoo MPE's simple_spread (package mpe2) at N = 30. Goal: at least 10x.
+- ``scale`` (issue 22), side by side in one run: heading_consensus at N = 10,000 (scenario
+  swarm_10k, batched step, columnar router) against the bare numpy kernel of the same maths plus
+  a pinhole projection of 200 landmarks per robot (unicycle step, cKDTree pairs, consensus sums
+  over the pairs, projection and culling; goal: at least a third of its rate), and against the
+  kernel without the projection (for context); the cost per robot at N = 10,000 against N = 100
+  at the same density (goal: within 2x); agent-steps/s at N = 30 against mpe2's simple_spread
+  (goal: at least 60x); world + sensing + graph against the bare kernel of world_sensing at N =
+  100, 1000, 10,000 (goal: within 1.5x; the tick's stacked readings, and for context with every
+  robot's reading made, as a per-agent step reads it); peak RSS per robot at N = 10,000.
 - ``matcher``: agents.vision.features.match_descriptors against a bare cv2.BFMatcher(...).knnMatch
   (k = 2, one direction) on the same descriptors: two robots' landmark views of
   epipole_consensus (float32, D = 32) with the option sets of its callers (epipole consensus:
@@ -71,7 +81,7 @@ def _consensus(n: int, executor: str, steps: int = 100000):
     from swarm.runtime.tick import Simulation
 
     sc = config.load("heading_consensus", [f"agents[0].count={n}", f"sim.executor={executor}", f"sim.steps={steps}",
-                                          "metrics=[]", "agents[0].init.random.min_separation=0"])
+                                          "metrics=[]", "goal={}", "agents[0].init.random.min_separation=0"])
     sim = Simulation(sc)
     sim.reset()
     return sim
@@ -167,84 +177,118 @@ def bench_transports(quick: bool = False) -> list[dict]:
 
 
 def bench_world_sensing(quick: bool = False) -> list[dict]:
+    rows = []
+    for n in (100, 1000):
+        r_ours, r_bare, _ = _world_sensing_rates(n, quick)
+        rows.append({"N": n, "landmarks": 200, "ours steps/s": r_ours, "bare numpy steps/s": r_bare,
+                     "slowdown": r_bare / r_ours, "goal": "<= 1.5"})
+    return rows
+
+
+def _world_sensing_rates(n: int, quick: bool, materialised: bool = False) -> tuple[float, float, float | None]:
+    """Steps/s of world step + pinhole and compass sensing + graph for n robots and 200
+    landmarks, ours (as the tick does it: stacked readings, a batched group's actions as one
+    array) and the bare numpy kernel of the same maths, in alternation; with ``materialised``,
+    also ours with every robot's readings made (what per-agent steps read)."""
     from scipy.spatial import cKDTree
 
     from comms.graph import CommGraph
     from swarm import config
     from swarm.runtime.tick import Simulation
 
-    rows = []
-    for n in (100, 1000):
-        raw = {
-            "name": "bench_world", "seed": 0, "sim": {"steps": 10**6},
-            "world": {"landmarks": [{"kind": "box", "count": 200, "low": [-20, -20, 0], "high": [20, 20, 2]}]},
-            "comms": {"range": 3.0},
-            "agents": [{"group": "robot", "count": n, "behaviour": "heading_consensus",
-                        "body": {"kind": "unicycle"},
-                        "sensors": {"camera": {"kind": "pinhole", "noise_px": 0.5, "mount": {"position": [0, 0, 0.5]}},
-                                    "compass": {}},
-                        "init": {"random": {"low": [-20, -20, -3.14], "high": [20, 20, 3.14]}}}],
-        }
-        sim = Simulation(config.validate(raw))
-        sim.reset()
-        actions = [np.array([0.2, 0.1])] * n
-        rng = np.random.default_rng(0)
+    raw = {
+        "name": "bench_world", "seed": 0, "sim": {"steps": 10**6},
+        "world": {"landmarks": [{"kind": "box", "count": 200, "low": [-20, -20, 0], "high": [20, 20, 2]}]},
+        "comms": {"range": 3.0},
+        "agents": [{"group": "robot", "count": n, "behaviour": "heading_consensus",
+                    "body": {"kind": "unicycle"},
+                    "sensors": {"camera": {"kind": "pinhole", "noise_px": 0.5, "mount": {"position": [0, 0, 0.5]}},
+                                "compass": {}},
+                    "init": {"random": {"low": [-20, -20, -3.14], "high": [20, 20, 3.14]}}}],
+    }
+    sim = Simulation(config.validate(raw))
+    sim.reset()
+    u = np.tile([0.2, 0.1], (n, 1))
+    rng = np.random.default_rng(0)
 
-        def ours():
-            CommGraph.from_positions(sim.world.positions(), 3.0)
-            sim.sensing.observe(sim.world, rng)
-            sim.world = sim.world.step(actions, 0.1)
+    def ours(read: bool = False):
+        CommGraph.from_positions(sim.world.positions(), 3.0)
+        obs, _ = sim.sensing.observe(sim.world, rng)
+        if read:
+            for i in range(n):
+                obs[i]["camera"], obs[i]["compass"]
+        sim.world = sim.world.step(list(u), 0.1, stacked=(u,))
 
-        body = sim.world.groups[0].body
-        cam = sim.sensing.sensors[0]["camera"]
-        K, Tbc = cam.p.K(), cam.T_body_camera
-        P = sim.world.landmarks.points
-        D = sim.world.landmarks.desc
-        x = sim.world.states[0].copy()
-        u = np.tile([0.2, 0.1], (n, 1))
+    body = sim.world.groups[0].body
+    cam = sim.sensing.sensors[0]["camera"]
+    K, Tbc = cam.p.K(), cam.T_body_camera
+    P = sim.world.landmarks.points
+    D = sim.world.landmarks.desc
+    x = sim.world.states[0].copy()
 
-        def bare():
-            nonlocal x
-            cKDTree(x[:, :2]).query_pairs(3.0, output_type="ndarray")
-            c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
-            R = np.zeros((n, 3, 3))
-            R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1
-            Rc = R @ Tbc[:3, :3]
-            tc = np.concatenate([x[:, :2], np.zeros((n, 1))], 1) + R @ Tbc[:3, 3]
-            pc = (P[None] - tc[:, None]) @ Rc
-            uv = pc[..., :2] / pc[..., 2:3] * [K[0, 0], K[1, 1]] + K[:2, 2]
-            vis = (pc[..., 2] > 0.05) & (uv[..., 0] >= 0) & (uv[..., 0] < 640) & (uv[..., 1] >= 0) & (uv[..., 1] < 480)
-            rows, cols = np.nonzero(vis)
-            seen = uv[rows, cols] + rng.normal(0, 0.5, (len(rows), 2))
-            order = np.lexsort((seen[:, 0], np.floor(seen[:, 1]), rows))  # raster order, as the sensor gives
-            rows, cols, seen = rows[order], cols[order], seen[order]
-            d = D[cols]  # the descriptors of what each robot sees
-            ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
-            [(seen[a:b], d[a:b]) for a, b in zip([0] + ends[:-1], ends)]
-            np.arctan2(R[:, 1, 0], R[:, 0, 0])  # compass
-            th1 = x[:, 2] + 0.1 * 0.1
-            x = np.stack([x[:, 0] + 2.0 * (np.sin(th1) - s), x[:, 1] - 2.0 * (np.cos(th1) - c), th1], -1)
+    def bare():
+        nonlocal x
+        cKDTree(x[:, :2]).query_pairs(3.0, output_type="ndarray")
+        c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
+        R = np.zeros((n, 3, 3))
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1
+        Rc = R @ Tbc[:3, :3]
+        tc = np.concatenate([x[:, :2], np.zeros((n, 1))], 1) + R @ Tbc[:3, 3]
+        pc = (P[None] - tc[:, None]) @ Rc
+        uv = pc[..., :2] / pc[..., 2:3] * [K[0, 0], K[1, 1]] + K[:2, 2]
+        vis = (pc[..., 2] > 0.05) & (uv[..., 0] >= 0) & (uv[..., 0] < 640) & (uv[..., 1] >= 0) & (uv[..., 1] < 480)
+        rows, cols = np.nonzero(vis)
+        seen = uv[rows, cols] + rng.normal(0, 0.5, (len(rows), 2))
+        order = np.lexsort((seen[:, 0], np.floor(seen[:, 1]), rows))  # raster order, as the sensor gives
+        rows, cols, seen = rows[order], cols[order], seen[order]
+        d = D[cols]  # the descriptors of what each robot sees
+        ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
+        [(seen[a:b], d[a:b]) for a, b in zip([0] + ends[:-1], ends)]
+        np.arctan2(R[:, 1, 0], R[:, 0, 0])  # compass
+        th1 = x[:, 2] + 0.1 * 0.1
+        x = np.stack([x[:, 0] + 2.0 * (np.sin(th1) - s), x[:, 1] - 2.0 * (np.cos(th1) - c), th1], -1)
 
-        r_ours, r_bare = _compare(ours, bare, seconds=2.0 if quick else 8.0)
-        rows.append({"N": n, "landmarks": 200, "ours steps/s": r_ours, "bare numpy steps/s": r_bare,
-                     "slowdown": r_bare / r_ours, "goal": "<= 1.5"})
-        sim.close()
-    return rows
+    fns = (ours, bare, lambda: ours(read=True)) if materialised else (ours, bare)
+    rates = _compare(*fns, seconds=(2.0 if quick else 8.0) * len(fns) / 2)
+    sim.close()
+    return rates[0], rates[1], (rates[2] if materialised else None)
 
 
-def _mpe_agent_steps(quick: bool, n: int = 30) -> float | None:
-    """Agent-steps/s of mpe2's simple_spread_v3 with n agents and fixed random actions (None:
-    mpe2 is not installed)."""
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+def _mpe_spread():
+    """(name, module) of mpe2's simple_spread: v4 in current mpe2, v3 in older releases; None
+    when mpe2 is not installed."""
+    import importlib
+
+    for name in ("simple_spread_v4", "simple_spread_v3"):
+        try:
+            return name, importlib.import_module(f"mpe2.{name}")
+        except ImportError:
+            continue
+    return None
+
+
+def _mpe_env(n: int):
+    """mpe2's simple_spread with n agents and fixed random actions, reset: (name, step, close)."""
+    found = _mpe_spread()
+    if found is None:
         return None
-    env = simple_spread_v3.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
+    name, mod = found
+    env = mod.parallel_env(N=n, max_cycles=10**9, continuous_actions=True)
     env.reset(seed=0)
     acts = {a: env.action_space(a).sample() for a in env.agents}
-    rate = _rate(lambda: env.step(acts), 1.0 if quick else 3.0) * n
-    env.close()
-    return rate
+    return name, (lambda: env.step(acts)), env.close
+
+
+def _mpe_agent_steps(quick: bool, n: int = 30) -> tuple[str, float] | None:
+    """(name, agent-steps/s) of mpe2's simple_spread with n agents and fixed random actions
+    (None: mpe2 is not installed)."""
+    found = _mpe_env(n)
+    if found is None:
+        return None
+    name, step, close = found
+    rate = _rate(step, 1.0 if quick else 3.0) * n
+    close()
+    return name, rate
 
 
 def bench_inprocess_vs_mpe(quick: bool = False) -> list[dict]:
@@ -253,13 +297,14 @@ def bench_inprocess_vs_mpe(quick: bool = False) -> list[dict]:
     sim.close()
     theirs = _mpe_agent_steps(quick)
     if theirs is None:
-        return [{"N": 30, "ours agent-steps/s": ours, "mpe2": "not installed (pip install mpe2)"}]
-    return [{"N": 30, "ours agent-steps/s": ours, "mpe2 simple_spread_v3 agent-steps/s": theirs,
-             "ratio": ours / theirs, "goal": ">= 10"}]
+        return [{"N": 30, "ours agent-steps/s": ours, "mpe2": "not installed (pip install -e '.[bench]')"}]
+    name, rate = theirs
+    return [{"N": 30, "ours agent-steps/s": ours, f"mpe2 {name} agent-steps/s": rate,
+             "ratio": ours / rate, "goal": ">= 10"}]
 
 
 def bench_env_vs_mpe(quick: bool = False) -> list[dict]:
-    """PettingZoo env agent-steps/s at N = 30 (random actions) against mpe2 simple_spread_v3."""
+    """PettingZoo env agent-steps/s at N = 30 (random actions) against mpe2's simple_spread."""
     import swarm.env
 
     env = swarm.env.parallel_env("heading_consensus", max_cycles=10**9, agents__0__count=30,
@@ -270,8 +315,9 @@ def bench_env_vs_mpe(quick: bool = False) -> list[dict]:
     env.close()
     theirs = _mpe_agent_steps(quick)
     if theirs is None:
-        return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2": "not installed (pip install mpe2)"}]
-    return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2 simple_spread_v3 agent-steps/s": theirs, "ratio": ours / theirs}]
+        return [{"N": 30, "swarm env agent-steps/s": ours, "mpe2": "not installed (pip install -e '.[bench]')"}]
+    name, rate = theirs
+    return [{"N": 30, "swarm env agent-steps/s": ours, f"mpe2 {name} agent-steps/s": rate, "ratio": ours / rate}]
 
 
 def bench_ray_scaling(quick: bool = False) -> list[dict]:

@@ -10,6 +10,12 @@ the set of robots whose message arrived this step (the behaviour learns its neig
 it receives). With K * max degree * dt < 1 the discrete protocol is stable; on a connected graph
 the headings reach a common value (the consensus protocol of the "Multi-robot systems" slides of
 000_591438af36df7527.txt, written in the framework's frame: theta counter-clockwise from +x).
+
+The sum runs over the inbox in its order (sender, seq), one addition after the other. The batched
+step (``step_batch``, one call for the whole group) does the same maths on arrays: each term by the
+same float operations (``wrap`` on arrays is bit-equal to the scalar one), the sums by
+``np.bincount``, which also adds each receiver's terms one after the other in inbox order, from
+0.0: so each robot's w is the per-agent step's, to the bit (tests/foundation/test_batched.py).
 """
 
 from __future__ import annotations
@@ -21,8 +27,10 @@ import msgspec
 import numpy as np
 
 from agents.base import Behaviour, Decision
+from agents.batch import BatchDecision, StackedObservation
 from agents.observations import Observation
 from agents.spec import CompassSpec, Needs, SensorNeed
+from comms.columns import ColumnarInbox, MessageColumns
 from comms.messages import Message
 
 
@@ -35,6 +43,11 @@ class HeadingMsg(Message):
 def wrap(a: float) -> float:
     """a wrapped to (-pi, pi] (Python's float % has numpy's sign rule: the same bits as np.mod)."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+def wrap_array(a: np.ndarray) -> np.ndarray:
+    """:func:`wrap` of every element, the same bits."""
+    return math.pi - np.mod(math.pi - a, 2.0 * math.pi)
 
 
 class HeadingConsensus(Behaviour):
@@ -55,10 +68,29 @@ class HeadingConsensus(Behaviour):
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         theta = obs["compass"].heading
         others = [m.heading for m in inbox if isinstance(m, HeadingMsg)]
-        w = self.params.K * sum(wrap(h - theta) for h in others)
+        total = 0.0
+        for h in others:  # in inbox order, one addition after the other (what step_batch does)
+            total += wrap(h - theta)
+        w = self.params.K * total
         w = min(max(float(w), -self.params.w_max), self.params.w_max)
         return Decision(
             action=np.array([self.params.v, w]),
             outbox=[HeadingMsg(heading=theta)],
             info={"w": w, "neighbours": len(others)},
+        )
+
+    @classmethod
+    def step_batch(cls, agents: list["HeadingConsensus"], obs: StackedObservation, inbox: ColumnarInbox) -> BatchDecision:
+        """Every agent's :meth:`step` at once (the group shares its params)."""
+        p = agents[0].params
+        n = len(agents)
+        theta = obs["compass"].heading
+        msgs = inbox.of(HeadingMsg)
+        r = msgs.receiver
+        total = np.bincount(r, weights=wrap_array(msgs["heading"] - theta[r]), minlength=n)
+        w = np.minimum(np.maximum(p.K * total, -p.w_max), p.w_max)
+        return BatchDecision(
+            action=np.column_stack([np.full(n, float(p.v)), w]),
+            outbox=[MessageColumns(HeadingMsg, senders=np.arange(n), fields={"heading": theta})],
+            info={"w": w, "neighbours": np.bincount(r, minlength=n)},
         )

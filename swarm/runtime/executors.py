@@ -8,17 +8,28 @@ not depend on the decisions while the agents think. An
 agent whose behaviour raises (or whose process dies, or whose action the tick rejects) is
 reported in ``failures`` with its id and traceback; the tick then stops the run or carries on
 without it, as the scenario says.
+
+Batched groups (inprocess): a group whose behaviour has ``step_batch`` (agents/base.py) is
+stepped in one call over all its agents, from its stacked observations and columnar inbox;
+``step`` then returns :class:`Decisions`, which keeps that group's :class:`~agents.batch.BatchDecision`
+and makes each agent's Decision only when it is read (the tick reads the batch itself: actions,
+outbox columns, events). A batched step that raises is replaced, for that tick, by the agents'
+own steps, so a failure names its agent; ``InProcess(batched=False)`` steps every agent alone
+(the reference the batched path equals, to the bit).
 """
 
 from __future__ import annotations
 
 import traceback
 from dataclasses import dataclass
+from typing import Any, Sequence
 
 import numpy as np
 
 from agents.base import AgentSpec, Decision
+from agents.batch import BatchDecision
 from agents.observations import Observation
+from comms.columns import MessageColumns, columnar_inbox
 from comms.messages import Message
 
 
@@ -110,15 +121,109 @@ class RemoteExecutor(Executor):
         raise NotImplementedError
 
 
+@dataclass
+class Batch:
+    """One batched group's decisions: agents lo..hi-1, ``live[j]`` whether row j's decision
+    stands (False: the agent was out of the run, or the tick rejected its action)."""
+
+    lo: int
+    hi: int
+    decision: BatchDecision
+    live: np.ndarray
+
+
+_LAZY = object()
+
+
+class Decisions(Sequence):
+    """Every agent's decision at one step (a Decision, or None for an agent out of the run); the
+    rows of batched groups stay in their :class:`Batch` until read."""
+
+    def __init__(self, n: int, ids: Sequence[str]) -> None:
+        self._items: list[Any] = [None] * n
+        self.ids = ids
+        self.batches: list[Batch] = []
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def add_batch(self, batch: Batch) -> None:
+        self.batches.append(batch)
+        live = np.flatnonzero(batch.live) + batch.lo
+        for i in live.tolist():
+            self._items[i] = _LAZY
+
+    def _batch_of(self, i: int) -> Batch:
+        return next(b for b in self.batches if b.lo <= i < b.hi)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = range(len(self._items))[i]
+        d = self._items[i]
+        if d is _LAZY:
+            b = self._batch_of(i)
+            d = self._items[i] = b.decision.decision(i - b.lo, self.ids)
+        return d
+
+    def __setitem__(self, i: int, d: Decision | None) -> None:
+        """Set agent i's decision (None: drop it, e.g. an action the tick rejected)."""
+        for b in self.batches:
+            if b.lo <= i < b.hi:
+                b.live[i - b.lo] = d is not None and b.live[i - b.lo]
+        self._items[i] = d
+
+
+def _alone(decisions: Decisions) -> list[Any]:
+    """The decisions of agents outside every batch (None inside one)."""
+    items = list(decisions._items)
+    for b in decisions.batches:
+        items[b.lo:b.hi] = [None] * (b.hi - b.lo)
+    return items
+
+
+def outboxes_of(decisions: Sequence[Decision | None]) -> tuple[list[list[Message]], list[MessageColumns]]:
+    """Per-agent outboxes (message objects) and the batched groups' message columns (senders as
+    agent indices, rows of dropped decisions removed), for the router."""
+    if not isinstance(decisions, Decisions):
+        return [d.outbox if d is not None else [] for d in decisions], []
+    boxes = [d.outbox if d is not None else [] for d in _alone(decisions)]
+    columns = []
+    for b in decisions.batches:
+        for block in b.decision.outbox:
+            keep = b.live[block.senders]
+            columns.append(block.take(keep, senders=block.senders[keep] + b.lo))
+    return boxes, columns
+
+
+def events_of(decisions: Sequence[Decision | None]) -> list[tuple[int, str]]:
+    """(agent index, event) of every decision, in agent order, each agent's in its order."""
+    if not isinstance(decisions, Decisions):
+        return [(i, e) for i, d in enumerate(decisions) if d is not None for e in d.events]
+    out = [(i, e) for i, d in enumerate(_alone(decisions)) if d is not None for e in d.events]
+    for b in decisions.batches:
+        out.extend((b.lo + j, e) for j, e in b.decision.events if b.live[j])
+    out.sort(key=lambda ie: ie[0])  # stable: each agent's events keep their order
+    return out
+
+
 class InProcess(Executor):
-    """All behaviours in the caller's process, stepped in agent order."""
+    """All behaviours in the caller's process, stepped in agent order; a group whose behaviour
+    has ``step_batch`` in one call (``batched=False``: every agent alone)."""
 
     name = "inprocess"
+
+    def __init__(self, batched: bool = True) -> None:
+        super().__init__()
+        self.batched = batched
+        self.batch_errors: list[str] = []
 
     def start(self, specs: list[AgentSpec], seed: int) -> None:
         from swarm.registry import spec_behaviour_class
 
         self.specs = specs
+        self.ids = [s.id for s in specs]
+        self.index = {a: i for i, a in enumerate(self.ids)}
         self.behaviours = []
         self.active = np.ones(len(specs), dtype=bool)
         for spec in specs:
@@ -128,24 +233,64 @@ class InProcess(Executor):
             except Exception as e:
                 raise AgentStartError(f"{spec.id} ({spec.behaviour}) cannot start: {type(e).__name__}: {e}") from e
             self.behaviours.append(b)
+        self.groups = self._batch_groups() if self.batched else []
+        grouped = np.zeros(len(specs), bool)
+        for lo, hi in self.groups:
+            grouped[lo:hi] = True
+        self.alone = np.flatnonzero(~grouped).tolist()
+
+    def _batch_groups(self) -> list[tuple[int, int]]:
+        """(lo, hi) of each run of agents of one scenario group whose behaviour has step_batch."""
+        out: list[tuple[int, int]] = []
+        lo = 0
+        for i in range(1, len(self.specs) + 1):
+            if i == len(self.specs) or self.specs[i].group != self.specs[lo].group:
+                if type(self.behaviours[lo]).step_batch is not None:
+                    out.append((lo, i))
+                lo = i
+        return out
 
     def step(self, obs: list[Observation], inboxes: list[list[Message]]) -> list[Decision | None]:
         self.failures = []
-        out: list[Decision | None] = []
-        for i, b in enumerate(self.behaviours):
+        out = Decisions(len(self.behaviours), self.ids)
+        alone = self.alone
+        for lo, hi in self.groups:
+            batch = self._step_batch(lo, hi, obs, inboxes)
+            if batch is None:
+                alone = sorted(alone + list(range(lo, hi)))
+            elif batch.live.any():
+                out.add_batch(batch)
+        for i in alone:
             if not self.active[i]:
-                out.append(None)
                 continue
+            b = self.behaviours[i]
             try:
                 d = b.step(obs[i], inboxes[i])
                 if not isinstance(d, Decision):
                     raise TypeError(f"step returned {type(d).__name__}, expected a Decision")
-                out.append(d)
+                out[i] = d
             except Exception:
                 self.active[i] = False
                 self.failures.append(AgentFailure(i, self.specs[i].id, traceback.format_exc()))
-                out.append(None)
         return out
+
+    def _step_batch(self, lo: int, hi: int, obs: Sequence[Observation], inboxes: Sequence[list[Message]]) -> Batch | None:
+        """Agents lo..hi-1 in one batched step, or None (no stacked observations, or it raised:
+        the traceback is kept in ``batch_errors``) to step them one by one."""
+        stacked = obs.stacked(lo, hi) if hasattr(obs, "stacked") else None
+        if stacked is None:
+            return None
+        agents = self.behaviours[lo:hi]
+        try:
+            d = type(agents[0]).step_batch(agents, stacked, columnar_inbox(inboxes, lo, hi, self.ids, self.index))
+            if not isinstance(d, BatchDecision):
+                raise TypeError(f"step_batch returned {type(d).__name__}, expected a BatchDecision")
+            if len(d.action) != hi - lo:
+                raise ValueError(f"step_batch returned {len(d.action)} actions for {hi - lo} agents")
+        except Exception:
+            self.batch_errors.append(traceback.format_exc())
+            return None
+        return Batch(lo, hi, d, self.active[lo:hi].copy())
 
 
 def make_executor(name: str, **options) -> Executor:

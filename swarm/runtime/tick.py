@@ -41,7 +41,7 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
-from swarm.runtime.executors import Executor, make_executor
+from swarm.runtime.executors import Decisions, Executor, events_of, make_executor, outboxes_of
 
 STREAM_INIT, STREAM_SENSING, STREAM_LINKS, STREAM_GOALS = 1, 2, 3, 4
 
@@ -265,13 +265,10 @@ class Simulation:
         actions of the agents they name: the PettingZoo env's learners), metrics, observers."""
         sc, k = self.scenario, p.k
         decisions = p.decisions
-        links = self.router.send(k, p.graph, [d.outbox if d is not None else [] for d in decisions])
-        self.actions = self._actions(decisions, actions or {})
-        self.world = self.world.step(self.actions, sc.sim.dt, sc.sim.substeps)
-        events = list(p.events)
-        for i, d in enumerate(decisions):
-            if d is not None:
-                events.extend((self.ids[i], e) for e in d.events)
+        links = self.router.send(k, p.graph, *outboxes_of(decisions))
+        self.actions, stacked = self._actions(decisions, actions or {})
+        self.world = self.world.step(self.actions, sc.sim.dt, sc.sim.substeps, stacked)
+        events = list(p.events) + [(self.ids[i], e) for i, e in events_of(decisions)]
         result = StepResult(k, self.world, p.graph, decisions, self.actions, links, p.truths, events, observations=p.obs)
         result.metrics = self.metrics(result)
         self.k += 1
@@ -284,10 +281,33 @@ class Simulation:
         ctx = MetricContext(r.k, r.world, r.graph, r.decisions, r.truths, self.scenario, r.links, self.scratch, self.active)
         return {name: float(METRICS[name].fn(ctx)) for name in self.scenario.metrics}
 
-    def _actions(self, decisions: list[Decision | None], given: dict[int, np.ndarray]) -> list[np.ndarray]:
-        out = []
+    def _actions(self, decisions: list[Decision | None], given: dict[int, np.ndarray]
+                 ) -> tuple[list[np.ndarray], tuple[np.ndarray | None, ...]]:
+        """Every agent's action (a stop for an agent without a decision; ``given`` first), and
+        per group the same rows as one array where a batched group gave them so (else None)."""
+        out: list[np.ndarray] = []
+        stacked: list[np.ndarray | None] = []
+        batches = {b.lo: b for b in decisions.batches} if isinstance(decisions, Decisions) else {}
         for g in self.world.groups:
             stop = g.body.stop_action(1)[0]
+            b = batches.get(g.offset)
+            if b is not None and b.hi == g.offset + g.count:  # a batched group: its rows as they are
+                try:
+                    u = np.asarray(b.decision.action, dtype=float)
+                except (TypeError, ValueError):
+                    u = None
+                if u is None or u.shape != (g.count, g.body.action_dim):  # rejected: every row stops
+                    u = np.repeat(stop[None], g.count, axis=0)
+                mine = [i for i in given if g.offset <= i < b.hi and self.active[i]]
+                if mine or not b.live.all():
+                    u = u.copy()
+                    u[~b.live] = stop
+                    for i in mine:
+                        u[i - g.offset] = self._given_action(i, given[i], g.body)
+                out.extend(u)
+                stacked.append(u)
+                continue
+            stacked.append(None)
             for i in range(g.offset, g.offset + g.count):
                 d = decisions[i]
                 if i in given and self.active[i]:
@@ -301,14 +321,35 @@ class Simulation:
                     raise ValueError(f"agent {self.ids[i]} returned an action of shape {a.shape}; "
                                      f"a {g.body.kind} takes {g.body.action_dim} numbers {g.body.action_names}")
                 out.append(a)
-        return out
+        return out, tuple(stacked)
+
+    def _given_action(self, i: int, action: Any, body) -> np.ndarray:
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (body.action_dim,):
+            raise ValueError(f"agent {self.ids[i]} returned an action of shape {a.shape}; "
+                             f"a {body.kind} takes {body.action_dim} numbers {body.action_names}")
+        return a
 
     def _reject_invalid_actions(self, decisions: list[Decision | None]) -> None:
         """An action the agent's body cannot take (not numbers, the wrong shape, NaN or inf) is
         that agent's failure, like a raise in its step: the executor takes it out of the run and
-        ``sim.on_agent_failure`` decides the rest (its decision, outbox included, is dropped)."""
+        ``sim.on_agent_failure`` decides the rest (its decision, outbox included, is dropped).
+        A batched group's actions are checked at once; only rows that are not finite (or a batch
+        of the wrong shape) are looked at one by one."""
+        batches = {b.lo: b for b in decisions.batches} if isinstance(decisions, Decisions) else {}
         for g in self.world.groups:
-            for i in range(g.offset, g.offset + g.count):
+            b = batches.get(g.offset)
+            if b is not None and b.hi == g.offset + g.count:
+                try:
+                    a = np.asarray(b.decision.action, dtype=float)
+                    ok = np.isfinite(a).all(axis=1) if a.shape == (g.count, g.body.action_dim) else np.zeros(g.count, bool)
+                except (TypeError, ValueError):
+                    ok = np.zeros(g.count, bool)
+                suspects = np.flatnonzero(b.live & ~ok) + g.offset
+            else:
+                suspects = range(g.offset, g.offset + g.count)
+            for i in suspects:
+                i = int(i)
                 d = decisions[i]
                 if d is not None:
                     problem = action_problem(d.action, g.body)

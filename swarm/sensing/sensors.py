@@ -10,6 +10,11 @@ the name)::
 A sensor observes a batch of robots at given body poses (``T_world_body``, n x 4 x 4) and returns,
 per robot, its reading (a record from agents.observations) and the ground truth behind it (true
 landmark ids, ...) which the framework keeps and hands out only through the oracle switch.
+
+``observe_stacked`` gives the same as a :class:`~swarm.sensing.stacks.Stack`: the group's readings
+in arrays, each agent's reading made when it is read. The pinhole (and stereo), bearing and
+compass sensors stack natively (``stack``: the batch's work in whole-array operations, the random
+draws in the order of the per-robot loop); the others are stacked from their ``observe``.
 """
 
 from __future__ import annotations
@@ -21,8 +26,11 @@ import numpy as np
 
 from agents.observations import BearingReading, CameraReading, CompassReading, ImuReading, OdometryReading, StereoReading
 from agents.spec import (BearingSpec, CameraSpec, CompassSpec, ImuSpec, OdometrySpec, SensorSpec, StereoSpec, fov)
+from agents.batch import BearingColumns, CameraColumns
 from swarm.sensing.images import INLINE, Images
 from swarm.sensing.pinhole import intrinsics, mount_transform, project, visible
+from swarm.sensing.stacks import (BearingStack, CameraStack, CompassStack, PairsStack, Stack, StereoStack,
+                                  row_pointers)
 from swarm.world.so3 import rpy_to_R, wrap
 
 Positive = Annotated[float, msgspec.Meta(gt=0)]
@@ -81,6 +89,22 @@ class Sensor:
         """
         raise NotImplementedError
 
+    def observe_stacked(self, T_world_body: np.ndarray, world: Any, agents: np.ndarray, rng: np.random.Generator,
+                        states: np.ndarray | None = None, body: Any = None) -> Stack:
+        """What ``observe`` gives, as a Stack: from ``stack`` when the class that defines this
+        sensor's ``observe`` also defines ``stack``, else from ``observe`` (a subclass that
+        overrides ``observe`` only, e.g. formation_markers, keeps its own readings)."""
+        if _stacks_natively(type(self)):
+            return self.stack(T_world_body, world, agents, rng, states=states, body=body)
+        return PairsStack(self.observe(T_world_body, world, agents, rng, states=states, body=body))
+
+
+def _stacks_natively(cls: type) -> bool:
+    for klass in cls.__mro__:
+        if "observe" in vars(klass):
+            return "stack" in vars(klass)
+    return False
+
 
 class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     kind: str = "pinhole"
@@ -134,7 +158,13 @@ def _targets(p: PinholeParams, world: Any) -> tuple[np.ndarray, np.ndarray, np.n
 def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents: np.ndarray,
                 rng: np.random.Generator, images: Images = INLINE, path: tuple[str, ...] = ("camera",)
                 ) -> list[tuple[CameraReading, dict[str, Any]]]:
-    """Project the targets into n cameras, cull, add noise; one (reading, truth) per camera.
+    """One (reading, truth) per camera: :func:`camera_stack`, reading by reading."""
+    return camera_stack(p, T_world_camera, world, agents, rng, images, path).pairs()
+
+
+def camera_stack(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents: np.ndarray,
+                 rng: np.random.Generator, images: Images = INLINE, path: tuple[str, ...] = ("camera",)) -> Stack:
+    """Project the targets into n cameras, cull, add noise: the n cameras' readings, stacked.
 
     With ``render: true`` the reading also carries the rendered uint8 BGR image of the scene
     (swarm/sensing/scene.py), for OpenCV pipelines, every ``render_every`` ticks (None between),
@@ -151,6 +181,7 @@ def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents
             own = np.flatnonzero(agents >= 0)
             mask[own, agents[own]] = False  # a robot does not see its own marker
     n = len(T_world_camera)
+    rendering = p.render and world.k % p.render_every == 0
     if len(pts):
         rows, cols = np.nonzero(mask)  # grouped by camera
         u_all = uv[rows, cols]
@@ -166,21 +197,26 @@ def camera_view(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agents
         if p.desc_noise > 0:
             d_all = (d_all + rng.normal(0.0, p.desc_noise, d_all.shape)).astype(np.float32)
         z_all, id_all = z[rows, cols], ids[cols]
+        if not rendering:
+            return CameraStack(CameraColumns(uv=u_all, desc=d_all, indptr=row_pointers(rows, n), K=K, size=size),
+                               z_all, id_all, T_world_camera)
         ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
         spans = list(zip([0] + ends[:-1], ends))
         per = ((u_all[a:b], d_all[a:b], z_all[a:b], id_all[a:b]) for a, b in spans)
     else:
         dim = desc.shape[1] if desc.ndim == 2 else 32
+        if not rendering:
+            return CameraStack(CameraColumns(uv=np.zeros((0, 2)), desc=np.zeros((0, dim), np.float32),
+                                             indptr=np.zeros(n + 1, np.int64), K=K, size=size),
+                               np.zeros(0), np.zeros(0, int), T_world_camera)
         per = ((np.zeros((0, 2)), np.zeros((0, dim), np.float32), np.zeros(0), np.zeros(0, int)) for _ in range(n))
     out = []
-    for i, (u, d, depth, seen) in enumerate(per):
-        image = None
-        if p.render and world.k % p.render_every == 0:
-            image = images.pinhole(int(agents[i]), list(path), K, size, T_world_camera[i], world, p.image_noise, p.blur,
-                                   int(rng.integers(2**31)))
+    for i, (u, d, depth, seen) in enumerate(per):  # rendering: each camera's image, in camera order
+        image = images.pinhole(int(agents[i]), list(path), K, size, T_world_camera[i], world, p.image_noise, p.blur,
+                               int(rng.integers(2**31)))
         reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
         out.append((reading, {"ids": seen, "depth": depth, "T_world_camera": T_world_camera[i]}))
-    return out
+    return PairsStack(out)
 
 
 class Pinhole(Sensor):
@@ -197,7 +233,10 @@ class Pinhole(Sensor):
         return CameraSpec(**self.p.camera_fields(self.T_body_camera))
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
-        return camera_view(self.p, T_world_body @ self.T_body_camera, world, agents, rng, self.images, (self.name,))
+        return self.stack(T_world_body, world, agents, rng, states, body).pairs()
+
+    def stack(self, T_world_body, world, agents, rng, states=None, body=None) -> Stack:
+        return camera_stack(self.p, T_world_body @ self.T_body_camera, world, agents, rng, self.images, (self.name,))
 
 
 class StereoParams(PinholeParams, forbid_unknown_fields=True):
@@ -229,10 +268,12 @@ class Stereo(Sensor):
                           baseline=p.baseline, T_body_rig=self.T_body_rig, render=p.render)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
-        left = camera_view(self.p, T_world_body @ self.T_body_left, world, agents, rng, self.images, (self.name, "left"))
-        right = camera_view(self.p, T_world_body @ self.T_body_right, world, agents, rng, self.images, (self.name, "right"))
-        return [(StereoReading(left=l, right=r, baseline=self.p.baseline), {"left": tl, "right": tr})
-                for (l, tl), (r, tr) in zip(left, right)]
+        return self.stack(T_world_body, world, agents, rng, states, body).pairs()
+
+    def stack(self, T_world_body, world, agents, rng, states=None, body=None) -> Stack:
+        left = camera_stack(self.p, T_world_body @ self.T_body_left, world, agents, rng, self.images, (self.name, "left"))
+        right = camera_stack(self.p, T_world_body @ self.T_body_right, world, agents, rng, self.images, (self.name, "right"))
+        return StereoStack(left, right, self.p.baseline)
 
 
 class Bearing(Sensor):
@@ -277,12 +318,26 @@ class Bearing(Sensor):
                            height=p.height, mount_height=p.mount_height, render_every=p.render_every)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
+        return self.stack(T_world_body, world, agents, rng, states, body).pairs()
+
+    def stack(self, T_world_body, world, agents, rng, states=None, body=None) -> Stack:
+        """All robots at once when the only draws are the bearings' noise (one normal draw over
+        every robot's bearings in robot order is the per-robot draws, concatenated); robot by
+        robot when descriptor noise or images interleave their draws with the bearings'."""
         lm = world.landmarks
         R = T_world_body[:, :3, :3]
         t = T_world_body[:, :3, 3]
         pb = np.einsum("nji,nmj->nmi", R, lm.points[None] - t[:, None])
         dist = np.linalg.norm(pb[..., :2], axis=-1)
         ang = wrap(np.arctan2(pb[..., 1], pb[..., 0]))
+        if not (self.p.desc_noise > 0 or (self.p.render and world.k % self.p.render_every == 0)):
+            rows, cols = np.nonzero((dist <= self.p.max_range) & (dist > 1e-9))  # by robot, then landmark
+            b = ang[rows, cols]
+            if self.p.noise > 0:
+                b = wrap(b + rng.normal(0.0, self.p.noise, b.shape))
+            order = np.lexsort((b, rows))  # by robot, then angle (stable: as argsort per robot)
+            rows, cols, b = rows[order], cols[order], b[order]
+            return BearingStack(BearingColumns(bearings=b, desc=lm.desc[cols], indptr=row_pointers(rows, len(R))), lm.ids[cols])
         out = []
         for i in range(len(T_world_body)):
             m = np.flatnonzero((dist[i] <= self.p.max_range) & (dist[i] > 1e-9))
@@ -298,7 +353,7 @@ class Bearing(Sensor):
             if self.p.render and world.k % self.p.render_every == 0:
                 image = self._panorama(int(agents[i]), T_world_body[i], world, int(rng.integers(2**31)))
             out.append((BearingReading(bearings=b, desc=d, image=image), {"ids": lm.ids[m]}))
-        return out
+        return PairsStack(out)
 
     def _panorama(self, agent: int, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray | None:
         if not len(world.planes):
@@ -322,10 +377,13 @@ class Compass(Sensor):
         return CompassSpec(kind=self.kind, noise=self.p.noise)
 
     def observe(self, T_world_body, world, agents, rng, states=None, body=None):
+        return self.stack(T_world_body, world, agents, rng, states, body).pairs()
+
+    def stack(self, T_world_body, world, agents, rng, states=None, body=None) -> Stack:
         yaw = np.arctan2(T_world_body[:, 1, 0], T_world_body[:, 0, 0])
         if self.p.noise > 0:
             yaw = wrap(yaw + rng.normal(0.0, self.p.noise, yaw.shape))
-        return [(CompassReading(heading=float(h)), {}) for h in yaw]
+        return CompassStack(yaw)
 
 
 class Odometry(Sensor):

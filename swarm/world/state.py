@@ -73,12 +73,20 @@ class World:
                 return g
         raise IndexError(agent)
 
-    def step(self, actions: list[np.ndarray], dt: float, substeps: int = 1) -> "World":
-        """Integrate every body with its action held over dt (in ``substeps`` equal steps)."""
+    def step(self, actions: list[np.ndarray], dt: float, substeps: int = 1,
+             stacked: tuple[np.ndarray | None, ...] | None = None) -> "World":
+        """Integrate every body with its action held over dt (in ``substeps`` equal steps).
+
+        ``stacked``: per group, its agents' actions already as one (count, action_dim) float array
+        (the rows of ``actions``, not stacked again), or None for a group to stack from ``actions``.
+        """
         new_states, applied = [], []
         h = dt / substeps
-        for g, x in zip(self.groups, self.states):
-            u = g.body.clip(np.stack([np.asarray(a, dtype=float) for a in actions[g.slice]]))
+        for gi, (g, x) in enumerate(zip(self.groups, self.states)):
+            u = stacked[gi] if stacked is not None else None
+            if u is None:
+                u = np.stack([np.asarray(a, dtype=float) for a in actions[g.slice]])
+            u = g.body.clip(u)
             for _ in range(substeps):
                 x = g.body.step(x, u, h)
             new_states.append(x)
