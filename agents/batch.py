@@ -49,38 +49,41 @@ class CompassColumns:
 class CameraColumns:
     """Pinhole readings of n agents in compressed rows: agent j's features are rows
     ``indptr[j]:indptr[j + 1]`` of ``uv`` (M, 2) and ``desc`` (M, D), in its raster order;
-    ``K`` and ``size`` are the camera's (CameraReading, stacked; no images)."""
+    ``K`` and ``size`` are the camera's, ``stamp`` the frame's time (CameraReading, stacked; no
+    images)."""
 
     uv: np.ndarray
     desc: np.ndarray
     indptr: np.ndarray
     K: np.ndarray
     size: tuple[int, int]
+    stamp: float = 0.0
 
     def __len__(self) -> int:
         return len(self.indptr) - 1
 
     def reading(self, j: int) -> CameraReading:
         a, b = int(self.indptr[j]), int(self.indptr[j + 1])
-        return CameraReading(uv=self.uv[a:b], desc=self.desc[a:b], K=self.K, size=self.size, image=None)
+        return CameraReading(uv=self.uv[a:b], desc=self.desc[a:b], K=self.K, size=self.size, image=None, stamp=self.stamp)
 
 
 @dataclass(frozen=True, eq=False)
 class BearingColumns:
     """Bearing readings of n agents in compressed rows: agent j's bearings (rad, sorted) and
-    descriptors are rows ``indptr[j]:indptr[j + 1]`` of ``bearings`` (M,) and ``desc`` (M, D)
-    (BearingReading, stacked; no images)."""
+    descriptors are rows ``indptr[j]:indptr[j + 1]`` of ``bearings`` (M,) and ``desc`` (M, D),
+    ``stamp`` the frame's time (BearingReading, stacked; no images)."""
 
     bearings: np.ndarray
     desc: np.ndarray
     indptr: np.ndarray
+    stamp: float = 0.0
 
     def __len__(self) -> int:
         return len(self.indptr) - 1
 
     def reading(self, j: int) -> BearingReading:
         a, b = int(self.indptr[j]), int(self.indptr[j + 1])
-        return BearingReading(bearings=self.bearings[a:b], desc=self.desc[a:b], image=None)
+        return BearingReading(bearings=self.bearings[a:b], desc=self.desc[a:b], image=None, stamp=self.stamp)
 
 
 @dataclass(frozen=True, eq=False)

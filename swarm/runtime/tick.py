@@ -41,7 +41,7 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
-from swarm.runtime.executors import Decisions, Executor, events_of, make_executor, outboxes_of
+from swarm.runtime.executors import Decisions, Executor, RemoteExecutor, events_of, make_executor, outboxes_of
 
 STREAM_INIT, STREAM_SENSING, STREAM_LINKS, STREAM_GOALS = 1, 2, 3, 4
 
@@ -159,10 +159,14 @@ def goal_matrix(body, pose: list[float]) -> np.ndarray:
 class Simulation:
     """A scenario, ready to run: world, sensing, router, executor and observers."""
 
-    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None):
+    def __init__(self, scenario: Scenario, executor: Executor | None = None, observers: list[Observer] | None = None,
+                 learners: frozenset[int] = frozenset()):
         self.scenario = scenario
         self.executor = executor
         self.observers = list(observers or [])
+        # agents whose actions come from outside (the PettingZoo env's learners): their behaviour
+        # may fail without taking their body out of the run (``behaviour_errors`` says why)
+        self.learners = frozenset(learners)
         self.k = 0
         self.started = False
 
@@ -170,22 +174,27 @@ class Simulation:
     def reset(self) -> list[AgentSpec]:
         sc = self.scenario
         self.world = build_world(sc)
+        if self.executor is None:
+            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
+            if sc.sim.executor == "ray":
+                opts["agents_per_actor"] = sc.sim.agents_per_actor
+            self.executor = make_executor(sc.sim.executor, **opts)
+        # on the parallel executors images are rendered where the agents run (the same bytes)
+        self.deferred = isinstance(self.executor, RemoteExecutor) and sc.sim.render_in == "agents"
         self.sensing = Sensing(
             [{name: make_sensor(name, p) for name, p in g.sensors.items()} for g in sc.agents],
-            [g.oracle for g in sc.agents],
+            [g.oracle for g in sc.agents], deferred=self.deferred, dt=sc.sim.dt,
         )
         self.sensing_rng = stream(sc.seed, STREAM_SENSING)
         self.ids = self.world.ids
         self.link = LinkModel(sc.comms.range, sc.comms.loss, sc.comms.latency)
         self.router = Router(self.ids, self.link, stream(sc.seed, STREAM_LINKS))
         self.specs = self._specs()
-        if self.executor is None:
-            opts = {"timeout": sc.sim.agent_timeout} if sc.sim.executor != "inprocess" else {}
-            if sc.sim.executor == "ray":
-                opts["agents_per_actor"] = sc.sim.agents_per_actor
-            self.executor = make_executor(sc.sim.executor, **opts)
+        if isinstance(self.executor, RemoteExecutor):
+            self.executor.planes = list(sc.world.planes)
         self.executor.start(self.specs, sc.seed)
         self.active = np.ones(len(self.ids), dtype=bool)
+        self.behaviour_errors: dict[int, str] = {}
         self.actions = [a for g, u in zip(self.world.groups, self.world.last_actions) for a in u]
         self.scratch: dict[str, Any] = {}
         self.k = 0
@@ -253,7 +262,10 @@ class Simulation:
         """
         obs, truths = self.sensing.observe(self.world, self.sensing_rng)
         inbox = self.router.deliver(self.k)
-        self.executor.submit(obs, inbox)
+        if self.deferred:
+            self.executor.submit(obs, inbox, self.sensing.jobs(len(obs)))
+        else:
+            self.executor.submit(obs, inbox)
         graph = self.graph()
         decisions = self.executor.collect()
         self._reject_invalid_actions(decisions)
@@ -262,18 +274,29 @@ class Simulation:
 
     def finish(self, p: "Pending", actions: dict[int, np.ndarray] | None = None) -> StepResult:
         """Second half: send the outboxes, move the world (``actions`` replace the decisions'
-        actions of the agents they name: the PettingZoo env's learners), metrics, observers."""
+        actions of the agents they name: the PettingZoo env's learners), metrics, observers.
+        A body the world halts (it left its valid region, World.faults) stops its agent: an event,
+        and the run stops after recording it under ``on_agent_failure: stop`` (learners excepted)."""
         sc, k = self.scenario, p.k
         decisions = p.decisions
         links = self.router.send(k, p.graph, *outboxes_of(decisions))
         self.actions, stacked = self._actions(decisions, actions or {})
+        before = self.world.faults
         self.world = self.world.step(self.actions, sc.sim.dt, sc.sim.substeps, stacked)
-        events = list(p.events) + [(self.ids[i], e) for i, e in events_of(decisions)]
+        halted = [i for i in self.world.faults if i not in before]
+        for i in halted:  # the body left its valid region: the agent stops with it
+            self.active[i] = False
+            self.executor.active[i] = False
+        events = list(p.events) + [(self.ids[i], f"body halted: {self.world.faults[i]}") for i in halted]
+        events += [(self.ids[i], e) for i, e in events_of(decisions)]
         result = StepResult(k, self.world, p.graph, decisions, self.actions, links, p.truths, events, observations=p.obs)
         result.metrics = self.metrics(result)
         self.k += 1
         for o in self.observers:
             o.record(result)
+        stops = [i for i in halted if i not in self.learners]
+        if stops and sc.sim.on_agent_failure == "stop":
+            raise AgentFailed(f"agent {', '.join(self.ids[i] for i in stops)} halted at step {k}: {self.world.faults[stops[0]]}")
         return result
 
     def metrics(self, r: StepResult) -> dict[str, float]:
@@ -358,18 +381,22 @@ class Simulation:
                         decisions[i] = None
 
     def _handle_failures(self) -> list[tuple[str, str]]:
-        events = []
+        events, stops = [], []
         for f in self.executor.failures:
-            self.active[f.index] = False
             events.append((f.agent, f"agent failed: {f.error.strip()}"))
-        if self.executor.failures and self.scenario.sim.on_agent_failure == "stop":
+            if f.index in self.learners:  # the learner keeps its body: only its behaviour is out
+                self.behaviour_errors[f.index] = f.error.strip().splitlines()[-1]
+                continue
+            self.active[f.index] = False
+            stops.append(f)
+        if stops and self.scenario.sim.on_agent_failure == "stop":
             for o in self.observers:
                 rec = getattr(o, "event", None)
                 if rec is not None:
                     for a, e in events:
                         rec(self.k, a, e)
-            names = ", ".join(f.agent for f in self.executor.failures)
-            last = self.executor.failures[0].error.strip().splitlines()[-1]
+            names = ", ".join(f.agent for f in stops)
+            last = stops[0].error.strip().splitlines()[-1]
             raise AgentFailed(f"agent {names} failed at step {self.k}: {last}")
         return events
 

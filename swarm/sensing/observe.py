@@ -88,10 +88,12 @@ class Sensing:
     without them, and :meth:`jobs` gives, after each ``observe``, what each agent renders.
     """
 
-    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False) -> None:
+    def __init__(self, sensors: list[dict[str, Sensor]], oracle: list[bool], deferred: bool = False, dt: float = 0.1) -> None:
         self.sensors = sensors
         self.oracle = oracle
         self.images = Images(deferred)
+        self.dt = dt
+        self.frames: dict[tuple[int, str], Stack] = {}  # the last frame of each slow camera
         for group in sensors:
             for sensor in group.values():
                 sensor.images = self.images
@@ -104,13 +106,20 @@ class Sensing:
     def observe(self, world: World, rng: np.random.Generator) -> tuple[Observations, Truths]:
         """Observations (what behaviours get) and truths (what the framework keeps), per agent."""
         stacks: list[dict[str, Stack]] = []
-        for g, x, sens in zip(world.groups, world.states, self.sensors):
+        for gi, (g, x, sens) in enumerate(zip(world.groups, world.states, self.sensors)):
             group: dict[str, Stack] = {}
             if sens:
                 T = g.body.pose(x)
                 idx = np.arange(g.offset, g.offset + g.count)
                 for name, sensor in sens.items():
-                    group[name] = sensor.observe_stacked(T, world, idx, rng, states=x, body=g.body)
+                    period = sensor.frame_period(self.dt)
+                    if period == 1:
+                        got = sensor.observe_stacked(T, world, idx, rng, states=x, body=g.body)
+                    elif world.k % period == 0 or (gi, name) not in self.frames:  # a new frame
+                        got = self.frames[(gi, name)] = sensor.observe_stacked(T, world, idx, rng, states=x, body=g.body)
+                    else:  # between frames: the last one again, with its stamp (its images stay where they are)
+                        got = self.frames[(gi, name)]
+                    group[name] = got
             stacks.append(group)
         obs = Observations(world, stacks, self.oracle)
         return obs, obs.truths

@@ -80,6 +80,11 @@ class Sensor:
         """The sensor as its behaviour sees it (agents.spec); subclasses give their own record."""
         return SensorSpec(kind=self.kind)
 
+    def frame_period(self, dt: float) -> int:
+        """Ticks between two frames: round(1 / (rate_hz dt)), at least 1 (1 without ``rate_hz``)."""
+        rate = getattr(self.p, "rate_hz", None)
+        return 1 if rate is None else max(1, round(1.0 / (rate * dt)))
+
     def observe(self, T_world_body: np.ndarray, world: Any, agents: np.ndarray, rng: np.random.Generator,
                 states: np.ndarray | None = None, body: Any = None) -> list[tuple[Any, dict[str, Any]]]:
         """Readings and truths for robots ``agents`` (global indices) at poses ``T_world_body``.
@@ -127,6 +132,7 @@ class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     render_every: PosInt = 1
     image_noise: NonNeg = 0.0
     blur: NonNeg = 0.0
+    rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     def K(self) -> np.ndarray:
         return intrinsics(self.fx, self.fy, self.u0, self.v0, self.skew)
@@ -198,7 +204,8 @@ def camera_stack(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agent
             d_all = (d_all + rng.normal(0.0, p.desc_noise, d_all.shape)).astype(np.float32)
         z_all, id_all = z[rows, cols], ids[cols]
         if not rendering:
-            return CameraStack(CameraColumns(uv=u_all, desc=d_all, indptr=row_pointers(rows, n), K=K, size=size),
+            return CameraStack(CameraColumns(uv=u_all, desc=d_all, indptr=row_pointers(rows, n), K=K, size=size,
+                                             stamp=world.t),
                                z_all, id_all, T_world_camera)
         ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
         spans = list(zip([0] + ends[:-1], ends))
@@ -207,14 +214,14 @@ def camera_stack(p: PinholeParams, T_world_camera: np.ndarray, world: Any, agent
         dim = desc.shape[1] if desc.ndim == 2 else 32
         if not rendering:
             return CameraStack(CameraColumns(uv=np.zeros((0, 2)), desc=np.zeros((0, dim), np.float32),
-                                             indptr=np.zeros(n + 1, np.int64), K=K, size=size),
+                                             indptr=np.zeros(n + 1, np.int64), K=K, size=size, stamp=world.t),
                                np.zeros(0), np.zeros(0, int), T_world_camera)
         per = ((np.zeros((0, 2)), np.zeros((0, dim), np.float32), np.zeros(0), np.zeros(0, int)) for _ in range(n))
     out = []
     for i, (u, d, depth, seen) in enumerate(per):  # rendering: each camera's image, in camera order
         image = images.pinhole(int(agents[i]), list(path), K, size, T_world_camera[i], world, p.image_noise, p.blur,
                                int(rng.integers(2**31)))
-        reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image)
+        reading = CameraReading(uv=u, desc=d, K=K, size=size, image=image, stamp=world.t)
         out.append((reading, {"ids": seen, "depth": depth, "T_world_camera": T_world_camera[i]}))
     return PairsStack(out)
 
@@ -305,6 +312,7 @@ class Bearing(Sensor):
         render_every: PosInt = 1
         image_noise: NonNeg = 0.0
         blur: NonNeg = 0.0
+        rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     @classmethod
     def scenario_error(cls, params: dict[str, Any], world: Any) -> tuple[str, str] | None:
@@ -337,7 +345,8 @@ class Bearing(Sensor):
                 b = wrap(b + rng.normal(0.0, self.p.noise, b.shape))
             order = np.lexsort((b, rows))  # by robot, then angle (stable: as argsort per robot)
             rows, cols, b = rows[order], cols[order], b[order]
-            return BearingStack(BearingColumns(bearings=b, desc=lm.desc[cols], indptr=row_pointers(rows, len(R))), lm.ids[cols])
+            return BearingStack(BearingColumns(bearings=b, desc=lm.desc[cols], indptr=row_pointers(rows, len(R)),
+                                               stamp=world.t), lm.ids[cols])
         out = []
         for i in range(len(T_world_body)):
             m = np.flatnonzero((dist[i] <= self.p.max_range) & (dist[i] > 1e-9))
@@ -352,7 +361,7 @@ class Bearing(Sensor):
             image = None
             if self.p.render and world.k % self.p.render_every == 0:
                 image = self._panorama(int(agents[i]), T_world_body[i], world, int(rng.integers(2**31)))
-            out.append((BearingReading(bearings=b, desc=d, image=image), {"ids": lm.ids[m]}))
+            out.append((BearingReading(bearings=b, desc=d, image=image, stamp=world.t), {"ids": lm.ids[m]}))
         return PairsStack(out)
 
     def _panorama(self, agent: int, T_world_body: np.ndarray, world: Any, seed: int) -> np.ndarray | None:
