@@ -200,10 +200,18 @@ class Delivery:
         """The messages of type ``cls`` (or a subclass) to receivers lo..hi-1, as columns."""
         dtypes = column_dtypes(cls)
         a, b = int(self.indptr[lo]), int(self.indptr[hi])
-        ent, rec = self.entry[a:b], self.recv[a:b] - lo
+        ent, rec = self.entry[a:b], self.recv[a:b]
+        if lo:
+            rec = rec - lo
+        if not self.objects and len(self.blocks) == 1 and len(ent):  # the usual case: one block, no objects
+            src = self.blocks[0]
+            if not issubclass(src.cls, cls):
+                ent, rec = ent[:0], rec[:0]
+            rows = self.e_row[ent]
+            return InboxColumns(rec, self.e_sender[ent], self.e_seq[ent], {k: src.fields[k][rows] for k in dtypes})
         blk = self.e_block[ent]
         matching = [bi for bi, blkc in enumerate(self.blocks) if issubclass(blkc.cls, cls)]
-        if len(matching) == 1 and len(blk) and (blk == matching[0]).all():  # the usual case: one block
+        if len(matching) == 1 and len(blk) and (blk == matching[0]).all():  # one block of this type
             src = self.blocks[matching[0]]
             rows = self.e_row[ent]
             return InboxColumns(rec, self.e_sender[ent], self.e_seq[ent], {k: src.fields[k][rows] for k in dtypes})

@@ -13,6 +13,7 @@ Example::
 
 from __future__ import annotations
 
+import builtins
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -54,19 +55,24 @@ class CommGraph:
         if n < 2 or range <= 0:
             edges = np.zeros((0, 2), dtype=np.int64)
         elif n <= _DENSE_MAX:
-            # a few dozen robots: one distance matrix is cheaper than building a tree, and its
-            # nonzeros come out already sorted (row-major: by row, then column)
-            d = pos[:, None, :] - pos[None, :, :]
-            close = np.sqrt(np.einsum("ijk,ijk->ij", d, d)) <= range
+            # a few dozen robots: one distance matrix is cheaper than building a tree (the squares
+            # summed axis by axis, as the dot product of the difference with itself), and its
+            # nonzeros come out sorted (row-major: by row, then column): the rows of the graph
+            d2 = None
+            for k in builtins.range(pos.shape[1]):
+                col = pos[:, k]
+                dk = col[:, None] - col[None, :]
+                d2 = dk * dk if d2 is None else d2 + dk * dk
+            close = np.sqrt(d2) <= range
             np.fill_diagonal(close, False)
             if active is not None:
                 close &= active[:, None] & active[None, :]
             r, c = np.nonzero(close)
             upper = r < c
-            edges = np.stack([r[upper], c[upper]], -1).astype(np.int64)
+            edges = np.stack([r[upper], c[upper]], -1).astype(np.int64, copy=False)
             indptr = np.zeros(n + 1, np.int64)
             np.cumsum(np.bincount(r, minlength=n), out=indptr[1:])
-            return CommGraph(n=n, edges=edges, range=range, indptr=indptr, indices=c.astype(np.int64))
+            return CommGraph(n=n, edges=edges, range=range, indptr=indptr, indices=c.astype(np.int64, copy=False))._with_rows(r)
         else:
             edges = cKDTree(pos).query_pairs(range, output_type="ndarray").astype(np.int64)
             if active is not None and len(edges):
@@ -98,7 +104,12 @@ class CommGraph:
         src, dst = np.divmod(both, n)
         indptr = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-        return CommGraph(n=n, edges=edges, range=range_, indptr=indptr, indices=dst)
+        return CommGraph(n=n, edges=edges, range=range_, indptr=indptr, indices=dst)._with_rows(src)
+
+    def _with_rows(self, rows: np.ndarray) -> "CommGraph":
+        """This graph with ``rows`` (computed by its builder) set, as the property would compute it."""
+        self.__dict__["rows"] = rows.astype(np.int64, copy=False)  # a cached_property's slot
+        return self
 
     def neighbours(self, i: int) -> np.ndarray:
         """Sorted indices of the one-hop neighbours of agent i."""

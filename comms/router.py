@@ -163,6 +163,12 @@ class Router:
             seq = self._seq[s] + (np.arange(m) - start)
             self._seq += np.bincount(s, minlength=n)
         due = k + 1 + self.link.latency
+        if fast and self.link.loss == 0.0 and m == n:  # every agent broadcast once: the graph's rows
+            report = LinkReport(delivered=np.stack([graph.rows, graph.indices], -1), dropped=np.zeros((0, 2), np.int64),
+                                sent=m)
+            self._columnar[due].append(Delivery(self.ids, s, seq, block, row, columns, [], graph.rows, graph.indices,
+                                                graph.indptr))
+            return report
         if fast and self.link.loss == 0.0:
             # every neighbour of a sender receives: the graph's rows are the candidates, read by
             # sender (the report, in send order) and by receiver (the inboxes, in inbox order)

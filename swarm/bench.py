@@ -320,6 +320,140 @@ def bench_env_vs_mpe(quick: bool = False) -> list[dict]:
     return [{"N": 30, "swarm env agent-steps/s": ours, f"mpe2 {name} agent-steps/s": rate, "ratio": ours / rate}]
 
 
+_SCALE_RANGE, _SCALE_HALF = 3.0, 86.6  # swarm_10k: 3 m range, 10,000 robots on a 173 m square
+
+
+def _swarm(n: int, batched: bool = True):
+    """swarm_10k with n robots at its density (the square scaled by sqrt(n / 10,000)), reset; no
+    metrics (the tick, the executor, the router and the world only)."""
+    from swarm import config
+    from swarm.runtime.executors import InProcess
+    from swarm.runtime.tick import Simulation
+
+    h = _SCALE_HALF * (n / 10000) ** 0.5
+    sc = config.load("swarm_10k", [f"agents[0].count={n}", "sim.steps=1000000", "metrics=[]", "goal={}",
+                                   f"agents[0].init.random.low=[{-h},{-h},-3.14159]",
+                                   f"agents[0].init.random.high=[{h},{h},3.14159]"])
+    sim = Simulation(sc, executor=InProcess(batched=batched))
+    sim.reset()
+    return sim
+
+
+def _consensus_kernel(sim, landmarks: int = 200):
+    """The bare numpy kernel of one heading_consensus tick of ``sim``'s robots (cKDTree pairs in
+    range, wrapped heading differences summed per robot both ways, clipped w, the unicycle's
+    exact step), plus, with ``landmarks`` > 0, a pinhole projection and culling of that many
+    landmarks per robot (the issue's reference): a function that runs one tick."""
+    from scipy.spatial import cKDTree
+
+    g = sim.world.groups[0]
+    p = sim.executor.behaviours[0].params
+    x = sim.world.states[0].copy()
+    n, dt, r = len(x), sim.scenario.sim.dt, sim.scenario.comms.range
+    w_max = g.body.p.w_max
+    rng = np.random.default_rng(0)
+    P = rng.uniform([-_SCALE_HALF, -_SCALE_HALF, 0.0], [_SCALE_HALF, _SCALE_HALF, 2.0], (landmarks, 3))
+    K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+    R_bc = np.array([[0.0, 0, 1], [-1, 0, 0], [0, -1, 0]])  # camera along the heading (OpenCV axes)
+
+    def wrap(a):
+        return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+    def tick() -> None:
+        nonlocal x
+        pairs = cKDTree(x[:, :2]).query_pairs(r, output_type="ndarray")
+        i, j = pairs[:, 0], pairs[:, 1]
+        th = x[:, 2]
+        total = np.bincount(i, wrap(th[j] - th[i]), n) + np.bincount(j, wrap(th[i] - th[j]), n)
+        w = np.clip(p.K * total, -w_max, w_max)
+        if landmarks:
+            c, s = np.cos(th), np.sin(th)
+            R = np.zeros((n, 3, 3))
+            R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1
+            Rc = R @ R_bc
+            tc = np.concatenate([x[:, :2], np.full((n, 1), 0.5)], 1)
+            pc = (P[None] - tc[:, None]) @ Rc
+            uv = pc[..., :2] / pc[..., 2:3] * [K[0, 0], K[1, 1]] + K[:2, 2]
+            vis = (pc[..., 2] > 0.05) & (uv[..., 0] >= 0) & (uv[..., 0] < 640) & (uv[..., 1] >= 0) & (uv[..., 1] < 480)
+            np.nonzero(vis)
+        th1 = th + w * dt
+        ws = np.where(np.abs(w) < 1e-9, 1.0, w)
+        x = np.stack([x[:, 0] + p.v / ws * (np.sin(th1) - np.sin(th)), x[:, 1] - p.v / ws * (np.cos(th1) - np.cos(th)),
+                      wrap(th1)], -1)
+
+    return tick
+
+
+def _peak_rss_mb(n: int, ticks: int = 5) -> float:
+    """Peak RSS (MB) of a fresh process that builds the n-robot swarm and runs ``ticks`` ticks."""
+    import subprocess
+    import sys
+
+    # VmHWM, not getrusage's ru_maxrss: Linux carries ru_maxrss over fork and exec from the parent
+    code = ("import swarm.bench as b\n"
+            f"sim = b._swarm({n})\n"
+            f"for _ in range({ticks}): sim.step()\n"
+            "print(next(l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600,
+                         env={**os.environ, "PYTHONPATH": os.pathsep.join([os.path.dirname(os.path.dirname(
+                             os.path.abspath(__file__))), os.environ.get("PYTHONPATH", "")])})
+    return int(out.stdout.split()[-1]) / 1024.0  # kB
+
+
+def bench_scale(quick: bool = False) -> list[dict]:
+    """Issue 22's figures, side by side in one run (module docstring, ``scale``)."""
+    s = 1.0 if quick else 4.0
+    rows = []
+
+    def row(measure, ours, base, ratio, goal, met=None, unit=""):
+        rows.append({"measure": measure, "ours": f"{ours:.4g}{unit}", "baseline": base,
+                     "ratio": "" if ratio is None else ratio,
+                     "goal": goal, "met": "" if met is None else ("yes" if met else "NO")})
+
+    big, small = _swarm(10000), _swarm(100)
+    kernel, kernel_bare = _consensus_kernel(big), _consensus_kernel(big, landmarks=0)
+    r_big, r_k, r_kb, r_small = _compare(big.step, kernel, kernel_bare, small.step, seconds=4 * s * 2)
+    row("heading_consensus N=10,000 ticks/s", r_big, f"kernel + 200-landmark projection {r_k:.3g}", r_big / r_k,
+        ">= 0.333", r_big / r_k >= 1 / 3)
+    row("  (context) against the kernel without projection", r_big, f"kernel {r_kb:.3g}", r_big / r_kb, "")
+    us_big, us_small = 1e6 / (r_big * 10000), 1e6 / (r_small * 100)
+    row("us per robot N=10,000 vs N=100", us_big, f"N=100: {us_small:.3g} us", us_big / us_small, "<= 2",
+        us_big / us_small <= 2, " us")
+    big.close()
+    small.close()
+    mid, mid_alone = _swarm(1000), _swarm(1000, batched=False)
+    r_mid, r_alone = _compare(mid.step, mid_alone.step, seconds=2 * s)
+    row("  (context) N=1000 ticks/s, batched vs per-agent step", r_mid, f"per-agent {r_alone:.3g}", r_mid / r_alone, "")
+    mid.close()
+    mid_alone.close()
+
+    sim = _consensus(30, "inprocess")
+    mpe = _mpe_env(30)
+    if mpe is None:
+        row("heading_consensus N=30 agent-steps/s", _rate(sim.step, s) * 30, "mpe2 not installed "
+            "(pip install -e '.[bench]')", None, ">= 60", False)
+    else:
+        name, mpe_step, mpe_close = mpe
+        r30, r_mpe = _compare(sim.step, mpe_step, seconds=2 * s)
+        row("heading_consensus N=30 agent-steps/s", r30 * 30, f"mpe2 {name} {r_mpe * 30:.3g}", r30 / r_mpe, ">= 60",
+            r30 / r_mpe >= 60)
+        mpe_close()
+    sim.close()
+
+    for n in (100, 1000, 10000):
+        ours, bare, read = _world_sensing_rates(n, quick, materialised=n <= 1000)
+        row(f"world+sensing+graph N={n} steps/s", ours, f"bare kernel {bare:.3g}", bare / ours, "slowdown <= 1.5",
+            bare / ours <= 1.5)
+        if read is not None:
+            row("  (context) every robot's reading made", read, f"bare kernel {bare:.3g}", bare / read, "")
+
+    mb_big, mb_small = _peak_rss_mb(10000), _peak_rss_mb(100)
+    row("peak RSS N=10,000", mb_big, f"N=100: {mb_small:.4g} MB", None, "", unit=" MB")
+    row("  per robot (above N=100's)", (mb_big - mb_small) * 1024 / 9900, f"total/N {mb_big * 1024 / 10000:.3g} kB",
+        None, "", unit=" kB")
+    return rows
+
+
 def bench_ray_scaling(quick: bool = False) -> list[dict]:
     """Ticks/s at N = 8, 64, 256 on ray (grouped), ray (one actor per agent, up to N = 64) and processes.
 
@@ -458,6 +592,7 @@ BENCHMARKS: dict[str, Callable[[bool], list[dict]]] = {
     "processes_startup": bench_processes_startup,
     "world_sensing": bench_world_sensing,
     "inprocess_vs_mpe": bench_inprocess_vs_mpe,
+    "scale": bench_scale,
     "matcher": bench_matcher,
     "render": bench_render,
 }

@@ -89,8 +89,11 @@ class HeadingConsensus(Behaviour):
         r = msgs.receiver
         total = np.bincount(r, weights=wrap_array(msgs["heading"] - theta[r]), minlength=n)
         w = np.minimum(np.maximum(p.K * total, -p.w_max), p.w_max)
+        action = np.empty((n, 2))
+        action[:, 0] = p.v
+        action[:, 1] = w
         return BatchDecision(
-            action=np.column_stack([np.full(n, float(p.v)), w]),
+            action=action,
             outbox=[MessageColumns(HeadingMsg, senders=np.arange(n), fields={"heading": theta})],
             info={"w": w, "neighbours": np.bincount(r, minlength=n)},
         )

@@ -196,7 +196,11 @@ def outboxes_of(decisions: Sequence[Decision | None]) -> tuple[list[list[Message
     boxes = [d.outbox if d is not None else [] for d in _alone(decisions)]
     columns = []
     for b in decisions.batches:
+        everyone = b.lo == 0 and bool(b.live.all())  # rows are agent indices already, none dropped
         for block in b.decision.outbox:
+            if everyone:
+                columns.append(block)
+                continue
             keep = b.live[block.senders]
             columns.append(block.take(keep, senders=block.senders[keep] + b.lo))
     return boxes, columns

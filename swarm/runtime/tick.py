@@ -365,7 +365,10 @@ class Simulation:
             if b is not None and b.hi == g.offset + g.count:
                 try:
                     a = np.asarray(b.decision.action, dtype=float)
-                    ok = np.isfinite(a).all(axis=1) if a.shape == (g.count, g.body.action_dim) else np.zeros(g.count, bool)
+                    shaped = a.shape == (g.count, g.body.action_dim)
+                    if shaped and np.isfinite(a).all():  # the usual case: nothing to look at
+                        continue
+                    ok = np.isfinite(a).all(axis=1) if shaped else np.zeros(g.count, bool)
                 except (TypeError, ValueError):
                     ok = np.zeros(g.count, bool)
                 suspects = np.flatnonzero(b.live & ~ok) + g.offset
