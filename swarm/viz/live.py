@@ -43,7 +43,7 @@ from swarm.viz.features import landmark_labels
 from swarm.viz.geometry import Trails
 from swarm.viz.panel import NO_AGENT, Panel, speed_label
 from swarm.viz.panel_text import info_markdown, messages_markdown, number, phase_tables
-from swarm.viz.scene import Frame, SceneView
+from swarm.viz.scene import Frame, PerAgent, SceneView
 from swarm.viz.server import start_server, stop_server, url
 
 
@@ -289,8 +289,8 @@ class LiveViewer:
         if obs is not None and self.selected is not None:
             readings[self.selected] = obs[self.selected].readings
         return Frame(k=step.k, world=step.world, edges=step.graph.edges, delivered=step.links.delivered,
-                     dropped=step.links.dropped, info=[d.info if d is not None else None for d in step.decisions],
-                     outbox=[d.outbox if d is not None else None for d in step.decisions],
+                     dropped=step.links.dropped, info=PerAgent(step.decisions, lambda d: d.info),
+                     outbox=PerAgent(step.decisions, lambda d: d.outbox),
                      labels=labels, status=status or ("paused" if self.paused else "running"), readings=readings)
 
     def _final_frame(self) -> Frame:

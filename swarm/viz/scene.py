@@ -19,6 +19,11 @@ Scene tree: every top-level node is a layer the panel toggles (swarm.view_option
     /graph/{delivered,dropped,idle}       communication edges by link state at this step
     /selected/marker                      the agent shown in the panel
 
+Large swarms (more than :data:`POINTS_ABOVE` robots, e.g. swarm_10k): each group's robots are
+one point cloud (no body frames, names, frustums or carried targets), trails are drawn for at
+most :data:`TRAILS_MAX` robots and each link state's edges are thinned to at most
+:data:`EDGES_MAX` (every k-th pair), so a frame of 10,000 robots is a few arrays.
+
 Frames: world x east, y north, z up (viser's up is set to +z); camera frames are OpenCV's
 (x right, y down, z forward), as in swarm/sensing/pinhole.py.
 """
@@ -37,6 +42,49 @@ from swarm.viz.geometry import edge_states, frustum_segments, pair_segments, thi
 from swarm.viz.meshes import body_mesh, box_mesh, target_mesh
 from swarm.viz.panel_text import agent_label
 from swarm.world.state import World
+
+POINTS_ABOVE = 1000  # more robots than this: the point-cloud scene (module docstring)
+TRAILS_MAX = 300     # most robots with a trail in the point-cloud scene
+EDGES_MAX = 4000     # most edges drawn per link state in the point-cloud scene
+
+
+def every_kth(rows: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` of ``rows``: every k-th, from the first (k = ceil(len / most))."""
+    return rows if len(rows) <= most else rows[:: -(-len(rows) // most)]
+
+
+def thinned_edge_states(edges: np.ndarray, delivered: Any, dropped: Any, most: int) -> dict[str, np.ndarray]:
+    """:func:`~swarm.viz.geometry.edge_states` of every k-th edge of the graph (at most ``most``),
+    and of every k-th dropped pair: the same states, for a fraction of the pairs."""
+    def keys(x: Any) -> np.ndarray:
+        a = np.asarray(x, dtype=np.int64).reshape(-1, 2)
+        return np.minimum(a[:, 0], a[:, 1]) * (1 << 31) + np.maximum(a[:, 0], a[:, 1])
+
+    e = every_kth(np.asarray(edges, dtype=np.int64).reshape(-1, 2), most)
+    ek = keys(e)
+    drop_keys = np.unique(keys(dropped))
+    lost = np.isin(ek, drop_keys)
+    carried = np.isin(ek, keys(delivered)) & ~lost
+    drop = every_kth(drop_keys, most)
+    return {"dropped": np.stack([drop >> 31, drop & ((1 << 31) - 1)], axis=1), "delivered": e[carried],
+            "idle": e[~carried & ~lost]}
+
+
+class PerAgent(Sequence):
+    """``fn(decision)`` of each agent's decision (None without one), made when read: a frame of
+    10,000 robots reads one agent's info, not 10,000."""
+
+    def __init__(self, decisions: Sequence[Any], fn: Any) -> None:
+        self.decisions, self.fn = decisions, fn
+
+    def __len__(self) -> int:
+        return len(self.decisions)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        d = self.decisions[i]
+        return None if d is None else self.fn(d)
 
 
 @dataclass
@@ -73,7 +121,8 @@ class SceneView:
         self.groups = world.groups
         self.ids = world.ids
         self.n = world.n_agents
-        self.rigs = camera_rigs(sensors)
+        self.points = self.n > POINTS_ABOVE
+        self.rigs = [] if self.points else camera_rigs(sensors)
         self.colours = np.concatenate([np.tile(np.array(group_colour(gi), np.uint8), (g.count, 1))
                                        for gi, g in enumerate(self.groups)])
         groups = list(phases) if phases is not None else [None] * len(self.groups)
@@ -117,6 +166,11 @@ class SceneView:
         carried = [pl for pl in world.planes if pl.get("kind") == "carried_target"]
         for gi, g in enumerate(self.groups):
             sl = g.slice
+            if self.points:  # one point per robot, one cloud per group; trails of every k-th robot
+                self.bodies[gi] = s.add_point_cloud(f"/robots/bodies/{g.name}", p[sl].astype(np.float32), self.colours[sl],
+                                                    point_size=0.6 * size, point_shape="circle", precision="float32")
+                self.trails[gi] = self._segments(f"/trails/{g.name}", np.zeros((0, 2, 3)), self.colours[g.offset])
+                continue
             v, f = body_mesh(g.body.kind, g.body.planar, size)
             self.bodies[gi] = s.add_batched_meshes_simple(
                 f"/robots/bodies/{g.name}", v, f, q[sl], p[sl], batched_colors=self.colours[sl],
@@ -135,8 +189,9 @@ class SceneView:
                     f"/robots/targets/{g.name}_{ti}/board", tv, tf[~is_disc], q[sl], p[sl], batched_colors=(250, 250, 250),
                     side="double", flat_shading=True, lod="off", cast_shadow=False, receive_shadow=False)
         self._name_at = p + self._name_lift()
-        self.names = [s.add_label(f"/names/{a}", a, position=tuple(self._name_at[i]), anchor="bottom-center")
-                      for i, a in enumerate(self.ids)]
+        self.names = [] if self.points else [
+            s.add_label(f"/names/{a}", a, position=tuple(self._name_at[i]), anchor="bottom-center")
+            for i, a in enumerate(self.ids)]
         for ri, rig in enumerate(self.rigs):
             g = self.groups[rig.group]
             self.frustums[ri] = self._segments(f"/frustums/{g.name}/{rig.sensor}", np.zeros((0, 2, 3)),
@@ -223,6 +278,8 @@ class SceneView:
         """Move a robot's name when the robot has moved by 5% of its size since the name was
         placed (one message per label: most frames move few of them), and set its text when its
         phase changes."""
+        if not self.names:
+            return
         top = pos + self._name_lift()
         moved = np.flatnonzero(np.max(np.abs(top - self._name_at), axis=1) > 0.05 * self.size)
         for i in moved:
@@ -246,18 +303,25 @@ class SceneView:
     def draw(self, fr: Frame, selected: int | None = None) -> None:
         """Update every moving node of a visible layer for ``fr``, in one atomic update."""
         world = fr.world
-        poses = world.poses()
-        pos = poses[:, :3, 3]
-        q = wxyz(poses[:, :3, :3])
+        if self.points:  # positions only: no meshes, frames or frustums to orient
+            poses, pos, q = None, world.positions(), None
+        else:
+            poses = world.poses()
+            pos = poses[:, :3, 3]
+            q = wxyz(poses[:, :3, :3])
         on = self.visible
         with self.server.atomic():
             for gi, g in enumerate(self.groups):
                 sl = g.slice
-                if on["robots"]:
+                if on["robots"] and self.points:
+                    self.bodies[gi].points = pos[sl].astype(np.float32)
+                elif on["robots"]:
                     for h in (self.bodies[gi], self.frames[gi], *(h for key, h in self.targets.items() if key[0] == gi)):
                         h.batched_positions = pos[sl]
                         h.batched_wxyzs = q[sl]
                 if on["trails"] and fr.trails is not None:
+                    if self.points:
+                        sl = slice(g.offset, g.offset + g.count, -(-g.count // TRAILS_MAX))
                     hist = thin(fr.trails[:, sl], self.opts.trail_points)
                     seg, col = trail_segments(hist + np.array([0.0, 0.0, 0.01]), self.colours[sl])
                     same = self._trail_shape.get(gi) == seg.shape
@@ -272,7 +336,10 @@ class SceneView:
                     T = np.concatenate([Tb @ Tc for Tc in rig.T_body_camera])
                     self._set_segments(self.frustums[ri], frustum_segments(T, rig.K, rig.size, self.opts.frustum_depth))
             if on["graph"]:
-                states = edge_states(fr.edges, fr.delivered, fr.dropped)
+                if self.points:
+                    states = thinned_edge_states(fr.edges, fr.delivered, fr.dropped, EDGES_MAX)
+                else:
+                    states = edge_states(fr.edges, fr.delivered, fr.dropped)
                 for state, pairs in states.items():
                     self._set_segments(self.graph[state], pair_segments(pos, pairs, 0.3 * self.size))
             if self.landmarks is not None and fr.labels is not None and on["features"]:
