@@ -8,9 +8,9 @@
 #   loss and latency:   --set comms.loss=0.2 --set comms.latency=1
 #   the live view:      swarm run swarm_10k --view (robots as instanced meshes, graph edges thinned)
 name: swarm_10k
-description: 10,000 robots align headings from compass readings, in one process
+description: ten thousand robots in one process align their headings
 source: consensus on headings (heading_consensus) at 10,000 robots; the scale of ARGoS-style studies
-runtime_s: 40
+runtime_s: 25
 seed: 0
 sim: {dt: 0.1, steps: 300, executor: inprocess}
 world:

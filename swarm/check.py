@@ -9,7 +9,9 @@ behaviour
 - is pure on its inputs: it does not modify the observation or the messages it is given;
 - speaks in records: its decisions, messages and info survive the byte codec unchanged (what
   crosses process boundaries on the ``processes`` and ``ray`` executors);
-- declares strict parameters: ``Params`` rejects an unknown key.
+- declares strict parameters: ``Params`` rejects an unknown key;
+- with a batched step (``step_batch``, agents/base.py): each agent's row of the run's batched
+  step is, to the bit, the decision its own ``step`` gives on the same inputs.
 
 It raises :class:`BehaviourCheckError` naming the agent, the step and the rule broken.
 
@@ -38,9 +40,17 @@ class BehaviourCheckError(AssertionError):
 
 
 class _Recorder(InProcess):
+    """Keeps every agent's observation and inbox of every step, as bytes (one record per agent)."""
+
     def step(self, obs, inboxes):
-        self.log.append((encode(obs), encode(inboxes)))
-        return super().step(obs, inboxes)
+        self.log.append(([encode(o) for o in obs], [encode(box) for box in inboxes]))
+        out = super().step(obs, inboxes)
+        rows = {}
+        for b in getattr(out, "batches", ()):  # decisions of batched groups, as the run made them
+            for i in (np.flatnonzero(b.live) + b.lo).tolist():
+                rows[i] = encode(out[i])
+        self.batch_rows.append(rows)
+        return out
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -53,7 +63,7 @@ def check_behaviour(scenario: str | config.Scenario, steps: int = 10, overrides:
 
     sc = config.load(scenario, overrides) if isinstance(scenario, str) else scenario
     ex = _Recorder()
-    ex.log = []
+    ex.log, ex.batch_rows = [], []
     sim = Simulation(sc, executor=ex)
     sim.reset()
     try:
@@ -80,8 +90,8 @@ def check_behaviour(scenario: str | config.Scenario, steps: int = 10, overrides:
         b.reset(decode(encode(spec)), agent_rng(sc.seed, spec.index))
         for k, (obs_bytes, inbox_bytes) in enumerate(ex.log):
             i = spec.index
-            obs_a, inbox_a = decode(obs_bytes)[i], decode(inbox_bytes)[i]
-            obs_b, inbox_b = decode(obs_bytes)[i], decode(inbox_bytes)[i]
+            obs_a, inbox_a = decode(obs_bytes[i]), decode(inbox_bytes[i])
+            obs_b, inbox_b = decode(obs_bytes[i]), decode(inbox_bytes[i])
             np.random.seed(k)
             da = a.step(obs_a, inbox_a)
             np.random.seed(k + 999)
@@ -92,8 +102,12 @@ def check_behaviour(scenario: str | config.Scenario, steps: int = 10, overrides:
             if not _same(da, db):
                 raise BehaviourCheckError(f"{where}: not deterministic (same inputs and seed gave different decisions; "
                                           "draw randomness only from the rng given to reset)")
-            if encode(obs_a) != encode(decode(obs_bytes)[i]) or encode(inbox_a) != encode(decode(inbox_bytes)[i]):
+            if encode(obs_a) != obs_bytes[i] or encode(inbox_a) != inbox_bytes[i]:
                 raise BehaviourCheckError(f"{where}: modified its observation or inbox in place")
+            made = ex.batch_rows[k].get(i)
+            if made is not None and made != encode(da):
+                raise BehaviourCheckError(f"{where}: its batched step (step_batch) gave another decision than its step "
+                                          "on the same inputs")
             back = decode(encode(da))
             if encode(back) != encode(da):
                 raise BehaviourCheckError(f"{where}: its decision does not survive the byte codec unchanged")

@@ -126,10 +126,29 @@ def unit_label(name: str, unit: str | None) -> str:
     return f"{name} [{unit or '-'}]"
 
 
+AGENTS_DRAWN_MAX = 24  # a run of more agents draws every k-th agent's lines (the title says so)
+
+
+def drawn_agents(run: RunData) -> tuple[set[int], str]:
+    """The agents (indices) whose lines the per-agent figures draw: all, or every k-th of a large
+    swarm (at most :data:`AGENTS_DRAWN_MAX`); and what the title says of it ("" for all)."""
+    n = len(run.meta["ids"])
+    if n <= AGENTS_DRAWN_MAX:
+        return set(range(n)), ""
+    k = math.ceil(n / AGENTS_DRAWN_MAX)
+    return set(range(0, n, k)), f" (every {k}th of {n} agents)"
+
+
 def agent_colours(run: RunData) -> dict[str, tuple[float, float, float]]:
-    """One colour per agent id of the run, none repeated."""
+    """One colour per agent id of the run, none repeated (in a large swarm: per drawn agent, see
+    :func:`drawn_agents`; the others grey)."""
     ids = list(run.meta["ids"])
-    return dict(zip(ids, distinct(len(ids))))
+    shown, _ = drawn_agents(run)
+    if len(shown) == len(ids):
+        return dict(zip(ids, distinct(len(ids))))
+    out = dict.fromkeys(ids, (0.6, 0.6, 0.6))
+    out.update(zip([ids[i] for i in sorted(shown)], distinct(len(shown))))
+    return out
 
 
 def legend_outside(ax: Any, **kw: Any) -> None:
@@ -173,9 +192,14 @@ def paths_figure(run: RunData):
     fig, ax = plt.subplots(figsize=(6, 6))
     colour = agent_colours(run)
     goals = _goals(run)
+    shown, note = drawn_agents(run)
+    offset = 0
     for g in run.meta["groups"]:
         s = run.states(g["name"])
+        offset += g["count"]
         for j in range(g["count"]):
+            if offset - g["count"] + j not in shown:
+                continue
             aid = f"{g['name']}_{j}"
             c = colour[aid]
             ax.plot(s[:, j, 0], s[:, j, 1], "-^", color=c, lw=1, ms=6, markevery=[len(s) - 1], label=aid)
@@ -188,7 +212,7 @@ def paths_figure(run: RunData):
     ax.set_xlabel("x [m] (east)")
     ax.set_ylabel("y [m] (north)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{run.meta['name']}: paths (o start, ^ end{', x goal' if goals else ''})")
+    ax.set_title(f"{run.meta['name']}: paths (o start, ^ end{', x goal' if goals else ''}){note}")
     ax.grid(alpha=0.3)
     legend_outside(ax)
     return fig
@@ -289,6 +313,7 @@ def plot_info_pages(run: RunData, out: Path, per_page: int = 8) -> list[Path]:
     t = run["t"]
     ids = list(run.meta["ids"])
     colour = agent_colours(run)
+    shown, note = drawn_agents(run)
     behaviours = behaviours_of(run) if (run.folder / "config.yaml").exists() else []
     pages: list[Path] = []
     n_pages = math.ceil(len(keys) / per_page)
@@ -298,14 +323,14 @@ def plot_info_pages(run: RunData, out: Path, per_page: int = 8) -> list[Path]:
         for ax, key in zip(axes[:, 0], chunk):
             a = run[key]
             for i, aid in enumerate(ids[: a.shape[1]]):
-                if np.isfinite(a[:, i]).any():
+                if i in shown and np.isfinite(a[:, i]).any():
                     ax.plot(t, a[:, i], lw=0.8, color=colour[aid], label=aid)
             name = key[len("info_"):]
             ax.set_ylabel(unit_label(name, info_unit(name, behaviours)), fontsize=8)
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("t [s]")
         figure_legend(fig, axes)
-        fig.suptitle(f"{run.meta['name']}: logged info per agent" + (f" (page {page + 1} of {n_pages})" if n_pages > 1 else ""))
+        fig.suptitle(f"{run.meta['name']}: logged info per agent{note}" + (f" (page {page + 1} of {n_pages})" if n_pages > 1 else ""))
         pages.append(save(fig, out / ("info.png" if page == 0 else f"info_{page + 1}.png")))
     return pages
 

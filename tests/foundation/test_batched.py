@@ -178,3 +178,24 @@ def test_disk_graph_rows_equal_the_pairs_in_range(n):
     assert g.rows.tolist() == np.repeat(np.arange(n), close.sum(1)).tolist()
     i, j = rng.integers(0, n, (2, 200))
     assert g.has_edges(i, j).tolist() == close[i, j].tolist()
+
+
+@register_behaviour
+class OffByAnUlp(HeadingConsensus):
+    """heading_consensus whose batched step's w is one ulp off the per-agent step's."""
+
+    name = "test_off_by_an_ulp"
+
+    @classmethod
+    def step_batch(cls, agents, obs, inbox):
+        d = HeadingConsensus.step_batch.__func__(cls, agents, obs, inbox)
+        d.action[:, 1] = np.nextafter(d.action[:, 1], np.inf)
+        return d
+
+
+def test_the_kit_catches_a_batched_step_that_is_not_the_agents_step():
+    from swarm.check import BehaviourCheckError, check_behaviour
+
+    assert check_behaviour(config.validate(_raw(30, 3.0, steps=4, loss=0.2, latency=1)), steps=4) == 30 * 4
+    with pytest.raises(BehaviourCheckError, match="batched step"):
+        check_behaviour(config.validate(_raw(30, 3.0, steps=4, behaviour="test_off_by_an_ulp")), steps=4)
