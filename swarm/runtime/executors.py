@@ -149,6 +149,7 @@ class Decisions(Sequence):
         self._items: list[Any] = [None] * n
         self.ids = ids
         self.batches: list[Batch] = []
+        self.singles: set[int] = set()  # agents outside every batch that were given a decision
 
     def __len__(self) -> int:
         return len(self._items)
@@ -174,18 +175,20 @@ class Decisions(Sequence):
 
     def __setitem__(self, i: int, d: Decision | None) -> None:
         """Set agent i's decision (None: drop it, e.g. an action the tick rejected)."""
+        single = True
         for b in self.batches:
             if b.lo <= i < b.hi:
                 b.live[i - b.lo] = d is not None and b.live[i - b.lo]
+                single = False
+        if single and d is not None:
+            self.singles.add(i)
         self._items[i] = d
 
 
-def _alone(decisions: Decisions) -> list[Any]:
-    """The decisions of agents outside every batch (None inside one)."""
-    items = list(decisions._items)
-    for b in decisions.batches:
-        items[b.lo:b.hi] = [None] * (b.hi - b.lo)
-    return items
+def _alone(decisions: Decisions) -> list[tuple[int, Decision]]:
+    """(index, decision) of the agents outside every batch that have one, in agent order."""
+    items = decisions._items
+    return [(i, items[i]) for i in sorted(decisions.singles) if items[i] is not None]
 
 
 def outboxes_of(decisions: Sequence[Decision | None]) -> tuple[list[list[Message]], list[MessageColumns]]:
@@ -193,7 +196,9 @@ def outboxes_of(decisions: Sequence[Decision | None]) -> tuple[list[list[Message
     agent indices, rows of dropped decisions removed), for the router."""
     if not isinstance(decisions, Decisions):
         return [d.outbox if d is not None else [] for d in decisions], []
-    boxes = [d.outbox if d is not None else [] for d in _alone(decisions)]
+    boxes: list[Any] = [()] * len(decisions)
+    for i, d in _alone(decisions):
+        boxes[i] = d.outbox
     columns = []
     for b in decisions.batches:
         everyone = b.lo == 0 and bool(b.live.all())  # rows are agent indices already, none dropped
@@ -210,7 +215,7 @@ def events_of(decisions: Sequence[Decision | None]) -> list[tuple[int, str]]:
     """(agent index, event) of every decision, in agent order, each agent's in its order."""
     if not isinstance(decisions, Decisions):
         return [(i, e) for i, d in enumerate(decisions) if d is not None for e in d.events]
-    out = [(i, e) for i, d in enumerate(_alone(decisions)) if d is not None for e in d.events]
+    out = [(i, e) for i, d in _alone(decisions) for e in d.events]
     for b in decisions.batches:
         out.extend((b.lo + j, e) for j, e in b.decision.events if b.live[j])
     out.sort(key=lambda ie: ie[0])  # stable: each agent's events keep their order
