@@ -487,7 +487,7 @@ def bench_ray_scaling(quick: bool = False) -> list[dict]:
                 from swarm import config
                 from swarm.runtime.tick import Simulation
 
-                sc = config.load("heading_consensus", [f"agents[0].count={n}", f"sim.executor={executor}", "metrics=[]",
+                sc = config.load("heading_consensus", [f"agents[0].count={n}", f"sim.executor={executor}", "metrics=[]", "goal={}",
                                                        "agents[0].init.random.min_separation=0", *sets])
                 sim = Simulation(sc)
                 sim.reset()
