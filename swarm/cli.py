@@ -8,12 +8,13 @@ run folder keeps everything up to it; Ctrl-C exits with 130 and leaves the run l
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
 from pathlib import Path
 
-DEFAULT_SCENARIO = "epipole_consensus"  # the flagship
+DEFAULT_SCENARIO = "mission"  # the flagship
 
 
 class UserError(Exception):
@@ -84,6 +85,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from swarm.runtime.tick import AgentFailed, Simulation
 
     sc = _load(args)
+    if args.address and sc.sim.executor != "ray":
+        raise UserError(f"--address is the Ray cluster of the ray executor; this run's executor is {sc.sim.executor} "
+                        "(add --executor ray)")
     if sc.sim.executor == "ray":
         try:
             import ray  # noqa: F401
@@ -110,7 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UserError(f"run folder: {e}") from None
     log = RunLog(out, sc.record.every, sc.record.flush_every, sc.record.info)
     observers = [log] + ([viewer] if viewer is not None else [])
-    sim = Simulation(sc, observers=observers)
+    sim = Simulation(sc, observers=observers, ray_address=args.address)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -120,6 +124,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         sim.reset()
+        # what exists now lives for the whole run (world, landmarks, specs, imported modules):
+        # keep the cyclic collector from walking it again at every tick
+        gc.freeze()
         if viewer is not None:
             print(f"live view: {viewer.url}", flush=True)
         sim.run(progress=(lambda k: bar.update(1)) if bar else None)
@@ -204,12 +211,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from swarm.bench import BENCHMARKS, run_benchmarks
+    from swarm.bench import default_names, run_benchmarks, unknown_benchmark
 
-    names = args.names or [n for n in BENCHMARKS if n != "ray_scaling"]
+    if args.only and args.names:
+        raise UserError(f"bench: give --only NAME or names, not both (got --only {args.only} and {' '.join(args.names)})")
+    names = [args.only] if args.only else (args.names or default_names())
     for n in names:
-        if n not in BENCHMARKS:
-            raise UserError(f"unknown benchmark {n!r}; known: {', '.join(BENCHMARKS)}")
+        error = unknown_benchmark(n)
+        if error:
+            raise UserError(error)
     run_benchmarks(names, quick=args.quick)
     return 0
 
@@ -273,9 +283,13 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     rp.set_defaults(fn=cmd_replay)
 
-    b = sub.add_parser("bench", help="run the benchmarks (ratios against baselines in the same run)")
-    b.add_argument("names", nargs="*", help="benchmarks to run (default: all but ray_scaling)")
-    b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b = sub.add_parser("bench", help="run the benchmarks (ratios against baselines in the same run)",
+                       description="Speed as ratios against baselines measured in the same run. Before each "
+                       "benchmark a line on stderr gives its estimated time; the tables go to stdout.")
+    b.add_argument("names", nargs="*", metavar="NAME", help="benchmarks to run, in order (default: all but ray_scaling)")
+    b.add_argument("--only", metavar="NAME", help="run this one benchmark (e.g. tick_processes, matcher)")
+    b.add_argument("--quick", action="store_true",
+                   help="shorter measurements (the default set in about 2 minutes on 2 cores; noisier ratios)")
     b.set_defaults(fn=cmd_bench)
     return p
 
@@ -298,8 +312,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd is None:
         p.print_help()
         return 0
-    if getattr(args, "address", None):
-        os.environ["SWARM_RAY_ADDRESS"] = args.address
     try:
         return args.fn(args)
     except (ConfigError, UserError) as e:

@@ -7,8 +7,8 @@ frames of the ``processes`` executor (swarm.runtime.frames); message routing sta
 The behaviours, their seeds and their inputs are the same as on the other executors, so the
 trajectories are the same to the bit.
 
-Address: ``--address ADDR`` (or ``SWARM_RAY_ADDRESS``) joins an existing cluster; without one a
-local Ray is started for the run (loopback node address, no dashboard) and shut down after. Ray
+Address: ``address`` (``swarm run --address ADDR``, ``Simulation(sc, ray_address=ADDR)``) joins
+an existing cluster; without one a local Ray is started for the run (loopback node address, no dashboard) and shut down after. Ray
 itself listens on more than loopback: to keep a local run to this machine, run it in a
 loopback-only network namespace (``unshare -n sh -c 'ip link set lo up; swarm run ...'``), as
 the tests do.
@@ -23,6 +23,7 @@ does not answer within ``timeout`` seconds (stopped, hung) fails its agents too 
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import socket
@@ -40,13 +41,18 @@ from swarm.runtime.executors import AgentStartError, RemoteExecutor, agent_rng
 class AgentGroupWorker:
     """The body of one actor: the behaviours of a few agents, stepped in agent order."""
 
-    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None) -> None:
+    def __init__(self, entries: list[tuple[str, str, bytes]], seed: int, planes: list | None = None,
+                 modules: list[str] | None = None) -> None:
+        import importlib
+
         from swarm.registry import load_behaviour_class, plugin_modules
         from swarm.runtime.processes import single_threaded
         from swarm.sensing.images import AgentImages
 
         single_threaded()  # as in an agent process: the actors are the parallelism
         plugin_modules()  # reading records defined next to their sensors must decode here too
+        for m in modules or ():  # the run's behaviours: their message types may reach these agents
+            importlib.import_module(m)
         self.images = AgentImages(planes or [])  # the scene its agents' images are rendered from
         self.indices: list[int] = []
         self.behaviours = []
@@ -62,6 +68,9 @@ class AgentGroupWorker:
                 self.errors[len(self.behaviours)] = traceback.format_exc()
             self.behaviours.append(b)
         self._steps = frames.batch_step_decoder()
+        # this actor's process is ours: its modules and behaviours live for the run, so keep the
+        # cyclic collector off them (as an agent process does)
+        gc.freeze()
 
     def ready(self) -> bytes:
         return encode(["ready", {str(k): v for k, v in self.errors.items()}])
@@ -146,7 +155,7 @@ class RayExecutor(RemoteExecutor):
         if not ray_available():
             raise RuntimeError("the ray executor needs Ray: pip install 'swarm-vision[ray]'")
         self.agents_per_actor = agents_per_actor
-        self.address = address or os.environ.get("SWARM_RAY_ADDRESS") or None
+        self.address = address or None
         self.timeout = timeout
         self.actors: list = []
         self.chunks: list[list[int]] = []
@@ -155,7 +164,7 @@ class RayExecutor(RemoteExecutor):
     def start(self, specs: list[AgentSpec], seed: int) -> None:
         import ray
 
-        from swarm.registry import spec_behaviour_path
+        from swarm.registry import message_modules, spec_behaviour_path
 
         if not ray.is_initialized():
             if self.address:
@@ -178,10 +187,11 @@ class RayExecutor(RemoteExecutor):
         per = self.agents_per_actor or max(1, math.ceil(n / cpus))
         self.chunks = [list(range(i, min(i + per, n))) for i in range(0, n, per)]
         remote = ray.remote(num_cpus=0)(AgentGroupWorker)
+        modules = message_modules(specs)
         self.actors = []
         for chunk in self.chunks:
             entries = [(*spec_behaviour_path(specs[i]), encode(specs[i])) for i in chunk]
-            self.actors.append(remote.options(name=None).remote(entries, seed, list(self.planes)))
+            self.actors.append(remote.options(name=None).remote(entries, seed, list(self.planes), modules))
         self._replies = frames.batch_reply_decoder()  # after spec_behaviour_path imported the behaviours' records
         # an actor's worker process starts and imports first: the agents' step timeout is not for that
         readies = self._gather([a.ready.remote() for a in self.actors], timeout=max(self.timeout, 60.0 + 5.0 * n))
