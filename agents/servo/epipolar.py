@@ -86,6 +86,24 @@ Noise (0.5 px, benchmarks/bench_servo_laws.py). Two effects bound the final erro
   and |de_12/dz| = 42, 19, 29, 14 px/m from poses A, B, D, E (gamma = 21, 11, 14, 6 deg), a 1-sigma
   floor of 2.7, 5.3, 4.7, 12.5 cm along the axis. The measured final errors (2 seeds) lie within
   about twice that floor; more features, not a different control, would lower it.
+
+Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
+need the target in the image: ``search`` turns the robot in place until at least
+``search_matches`` features match the goal image (towards their centroid once seen; a full turn
+without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
+of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
+starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
+the target was last seen and restarts the law from the image that shows it centred (a new first
+image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
+bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
+
+Variants (``VARIANTS``): ``paper`` the slides' law from the first image as it comes (no search,
+no restart, nothing said); ``default`` the above. Printed inconsistencies (both variants follow
+the derivation above): the slides' L and u_b are written with the signed distance d (= -rho here,
+the v sign of u_b flips), and their depth step is not printed (the third-view depth correction is
+the project's, see "Step 2").
 """
 
 from __future__ import annotations
@@ -98,12 +116,20 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
+from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
+                                  epipolar_region, ground_needs, sat, search_decision)
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+
+# paper: the slides' law from the first image as it comes; default: the project's start (search,
+# the epipolar region said at reset, restarts after lost matches; docstring "Variants")
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"search": False, "region": False},
+    "default": {"search": True, "region": True},
+}
 
 
 def epipole_angles(e23: float, e32: float, alpha: float) -> tuple[float, float]:
@@ -196,6 +222,18 @@ class EpipolarServo(Behaviour):
         ransac_px: Pos = 1.5
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        search: bool | None = None      # rotate until the target is in view (TargetSearch)
+        search_w: Pos = 0.5             # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
+        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
+        region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
+        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
+
+        def __post_init__(self) -> None:
+            apply_variant(self, VARIANTS)
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -206,6 +244,10 @@ class EpipolarServo(Behaviour):
         p = self.params
         self.goal = spec.goal_views[0][p.camera]
         self.goal_matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
+        self.t0 = 0.0                   # the law's start (after the search)
+        self.restarted = 0
+        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.initial = None
         self.init_matcher = None
         self.e0: tuple[float, float] | None = None
@@ -218,6 +260,8 @@ class EpipolarServo(Behaviour):
         the Sampson refit of ``agents.vision.planar_motion.planar_fundamental``)."""
         xr, xc = correspond(ref, cur, self.params.ratio, matcher)
         K = cur.K
+        if ref is self.goal and len(xc):
+            self.last_u = float(np.mean(xc[:, 0]) - K[0, 2])
         F, inl = planar_fundamental(centred_pixels(xr, K), centred_pixels(xc, K), self.rng, self.params.ransac_px)
         e_ref, e_cur = planar_epipoles(F)
         return e_ref, e_cur, int(inl.sum())
@@ -225,25 +269,33 @@ class EpipolarServo(Behaviour):
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
         cam = obs[p.camera]
-        t = obs.t
+        info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
+                "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
+        if self.search is not None and not self.search.done:
+            d = search_decision(self.search, self.goal, cam, p.ratio, self.goal_matcher, obs.t, self.spec.dt, self.name,
+                                self.modes, dict(info, phase=0.0), p.v_max, p.w_max)
+            if d is not None:
+                return d
+            self.t0 = obs.t
+        t = obs.t - self.t0
         if self.initial is None:
             self.initial = cam
             if p.features == "image":
                 self.init_matcher = ImageMatcher(cam.image)
         alpha = float(cam.K[0, 0])
-        info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
-                "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
         try:
             e32, e23, n_in = self._epipoles(self.goal, cam, self.goal_matcher)
         except ValueError as err:
-            events = self.modes.set("lost", t)
-            info.update(mode=float(self.modes.code), phase=0.0, v=0.0, w=0.0)
-            return Decision(action=np.zeros(2), info=info, events=events + ([f"servo epipoles lost: {err}"] if events else []))
+            return self._lost(t, info, 0.0, f"servo epipoles lost: {err}")
         info.update(e23=e23, e32=e32, inliers=float(n_in))
         phi_psi, psi = epipole_angles(e23, e32, alpha)
         info["sin_phi_psi"] = float(np.sin(phi_psi))
         if self.e0 is None:
+            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region and not self.restarted else None
+            region_event = [f"{self.name}: {why}"] if why else []
             self.e0 = (initial_e23_desired(e23, e32, p.e_switch), e32)
+        else:
+            region_event = []
         if t < p.tau:
             phase = 1.0
             e23d, de23d = cosine_decay(self.e0[0], t, p.tau)
@@ -263,12 +315,25 @@ class EpipolarServo(Behaviour):
             try:
                 v, w, events = self._depth_step(cam, t, e23, e32, alpha, info)
             except ValueError as err:
-                events = self.modes.set("lost", t)
-                info.update(mode=float(self.modes.code), phase=phase, v=0.0, w=0.0)
-                return Decision(action=np.zeros(2), info=info, events=events + ([f"servo depth lost: {err}"] if events else []))
+                return self._lost(t, info, phase, f"servo depth lost: {err}")
         a = clip_action(v, w, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), phase=phase, v=float(a[0]), w=float(a[1]))
-        return Decision(action=a, info=info, events=events)
+        return Decision(action=a, info=info, events=region_event + events)
+
+    def _lost(self, t: float, info: dict, phase: float, why: str) -> Decision:
+        """Too few matches: stop; with ``search`` (at most ``restarts`` times) turn back towards
+        the side where the target was last seen and restart the law from the image that shows it
+        centred (a new initial view, new desired trajectories)."""
+        p = self.params
+        events = self.modes.set("lost", t)
+        info.update(mode=float(self.modes.code), phase=phase, v=0.0, w=0.0)
+        if self.search is not None and self.restarted < p.restarts:
+            self.restarted += 1
+            self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_centre,
+                                       direction=-self.last_u)
+            self.initial, self.init_matcher, self.e0, self.depth = None, None, None, None
+            return Decision(action=np.zeros(2), info=info, events=events + [f"{why}; searching again (restart {self.restarted})"])
+        return Decision(action=np.zeros(2), info=info, events=events + ([why] if events else []))
 
     def _depth_step(self, cam, t: float, e23: float, e32: float, alpha: float, info: dict) -> tuple[float, float, list[str]]:
         """Step 2: v drives e_12 to e_13 (third view), w keeps e_23 = 0, then phi = 0 (see module docstring)."""

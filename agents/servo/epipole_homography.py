@@ -45,6 +45,22 @@ that degree of freedom as in the H law alone.
 
 Estimation (agents.vision.planar_motion): F is ``planar_fundamental`` (RANSAC, linear fit,
 Sampson refit on the inliers), H ``planar_homography`` (RANSAC, least squares on the inliers).
+
+Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
+need the target in the image: ``search`` turns the robot in place until at least
+``search_matches`` features match the goal image (towards their centroid once seen; a full turn
+without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
+of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
+starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
+the target was last seen and restarts the law from the image that shows it centred (a new first
+image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
+bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
+
+Variants (``VARIANTS``): ``paper`` the slides' combination from the first image (no search,
+restart or statement); ``default`` the above. The blocks are those of agents/servo/epipolar.py
+and agents/servo/homography_law.py (their sign notes apply).
 """
 
 from __future__ import annotations
@@ -57,7 +73,8 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, centred_pixels, clip_action, correspond, cosine_decay, ground_needs, sat
+from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
+                                  epipolar_region, ground_needs, sat, search_decision)
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
@@ -65,6 +82,13 @@ from comms.messages import Message
 
 Pos = Annotated[float, msgspec.Meta(gt=0)]
 NonNeg = Annotated[float, msgspec.Meta(ge=0)]
+
+# paper: the slides' law from the first image as it comes; default: the project's start (search,
+# the epipolar region said at reset, restarts after lost matches; docstring "Variants")
+VARIANTS: dict[str, dict[str, object]] = {
+    "paper": {"search": False, "region": False},
+    "default": {"search": True, "region": True},
+}
 
 
 def blend_weight(t: float, tau: float, tau_blend: float) -> float:
@@ -102,8 +126,18 @@ class EpipoleHomographyServo(Behaviour):
         ransac_px: Pos = 1.5
         features: Literal["desc", "image"] = "desc"
         camera: str = "camera"
+        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
+        search: bool | None = None      # rotate until the target is in view (TargetSearch)
+        search_w: Pos = 0.5             # rad/s
+        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
+        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
+        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
+        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
+        region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
+        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
 
         def __post_init__(self) -> None:
+            apply_variant(self, VARIANTS)
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
@@ -119,19 +153,33 @@ class EpipoleHomographyServo(Behaviour):
         self.e0: tuple[float, float] | None = None
         self.h_start: tuple[float, float, float] | None = None
         self.gt = 0.0
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
+        self.t0 = 0.0                   # the law's start (after the search)
+        self.restarted = 0
+        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.modes = ModeLog()
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params
         cam = obs[p.camera]
-        t = obs.t
+        nan = float("nan")
+        if self.search is not None and not self.search.done:
+            info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
+                    "h33_d": nan, "gt": nan, "delta": 1.0}
+            d = search_decision(self.search, self.goal, cam, p.ratio, self.matcher, obs.t, self.spec.dt, self.name,
+                                self.modes, info, p.v_max, p.w_max)
+            if d is not None:
+                return d
+            self.t0 = obs.t
+        t = obs.t - self.t0
         alpha = float(cam.K[0, 0])
         delta = blend_weight(t, p.tau, p.tau_blend)
-        nan = float("nan")
         info = {"e23": nan, "e32": nan, "e23_d": nan, "e32_d": nan, "h13": nan, "h33": nan, "h13_d": nan,
                 "h33_d": nan, "gt": nan, "delta": delta}
         xg, xc = correspond(self.goal, cam, p.ratio, self.matcher)
         xg, xc = centred_pixels(xg, cam.K), centred_pixels(xc, cam.K)
+        if len(xc):
+            self.last_u = float(np.mean(xc[:, 0]))
         v_F = w_F = v_H = w_H = 0.0
         events: list[str] = []
         try:
@@ -139,6 +187,9 @@ class EpipoleHomographyServo(Behaviour):
                 F, _ = planar_fundamental(xg, xc, self.rng, p.ransac_px)
                 e32, e23 = planar_epipoles(F)
                 info.update(e23=e23, e32=e32)
+                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) \
+                    if p.region and self.e0 is None and not self.restarted else None
+                events += [f"{self.name}: {why}"] if why else []
                 v_F, w_F, mode = self._epipolar(t, e23, e32, alpha, info)
                 events += self.modes.set(mode if delta == 1.0 else "blend", t)
             H, _ = planar_homography(xg, xc, self.rng, p.ransac_px)
@@ -151,6 +202,14 @@ class EpipoleHomographyServo(Behaviour):
         except ValueError as err:
             events = self.modes.set("lost", t)
             info.update(mode=float(self.modes.code), v=0.0, w=0.0)
+            if self.search is not None and self.restarted < p.restarts:
+                # turn back towards where the target was last seen, restart from the image that shows it centred
+                self.restarted += 1
+                self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_centre,
+                                           direction=-self.last_u)
+                self.e0, self.h_start, self.gt = None, None, 0.0
+                return Decision(action=np.zeros(2), info=info,
+                                events=events + [f"servo lost: {err}; searching again (restart {self.restarted})"])
             return Decision(action=np.zeros(2), info=info, events=events + ([f"servo lost: {err}"] if events else []))
         a = clip_action(delta * v_F + (1 - delta) * v_H, delta * w_F + (1 - delta) * w_H, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
