@@ -114,6 +114,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
@@ -121,8 +122,6 @@ from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSe
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
 
 # paper: the slides' law from the first image as it comes; default: the project's start (search,
 # the epipolar region said at reset, restarts after lost matches; docstring "Variants")

@@ -71,6 +71,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
@@ -80,8 +81,6 @@ from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, ho
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
 
 # paper: the slides' law from the first image as it comes; default: the project's start (search,
 # the epipolar region said at reset, restarts after lost matches; docstring "Variants")

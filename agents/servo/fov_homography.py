@@ -107,6 +107,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo._ground import ModeLog, TargetSearch, apply_variant, ground_needs, search_decision
@@ -114,7 +115,6 @@ from agents.servo._planar_target import centred_pixels, match_descriptors, plana
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 # paper: the slides' steps from the first image (w = -k_w f in the 3-step's steps 1-2, no choice
 # of scheme); default: the project's (docstring "Variants")

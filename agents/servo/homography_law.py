@@ -50,6 +50,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo._ground import ImageMatcher, ModeLog, TargetSearch, apply_variant, centred_pixels, clip_action, correspond, ground_needs
@@ -57,7 +58,6 @@ from agents.vision.homography import planar_motion_from_homography, planar_motio
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 # paper: the slide's tracking with g_t chosen once from the first image, the linear H and fixed
 # T1, T2; default: the project's (docstring "Variants")

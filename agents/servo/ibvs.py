@@ -31,13 +31,12 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo._planar_target import camera_twist_to_body, match_descriptors, normalised, planar_pose, scale_twist
 from agents.servo.pbvs import GoalTarget, target_needs
 from comms.messages import Message
-
-Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 
 def interaction_matrix(xy: np.ndarray, Z: np.ndarray) -> np.ndarray:

@@ -29,13 +29,12 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.servo._planar_target import (camera_twist_to_body, lift_to_plane, match_descriptors, normalised,
                                          planar_pose, rotation_log, scale_twist)
 from agents.spec import CameraSpec, GoalNeed, Needs, SensorNeed
 from comms.messages import Message
-
-Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 
 def target_needs(camera: str) -> Needs:

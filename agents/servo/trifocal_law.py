@@ -101,6 +101,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import BearingSpec, Needs
 from agents.servo._ground import ModeLog, apply_variant, clip_action, cosine_decay, deck_bearings, ground_needs, match_descriptors, sat
@@ -108,8 +109,6 @@ from agents.servo._omni_features import OmniTriplets, ransac_trifocal
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
 
 # paper: the slides' normalisation by T121, the plain linear tensor, no hysteresis, the slide's
 # orientation law; default: the project's measures (docstring)

@@ -66,6 +66,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
+from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import BearingSpec, CameraSpec, Needs
 from agents.servo._ground import apply_variant, ground_needs
@@ -75,7 +76,6 @@ from agents.vision.essential import essential_from_fundamental, recover_pose_fro
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
 from comms.messages import Message
 
-Pos = Annotated[float, msgspec.Meta(gt=0)]
 
 # paper: the slides' law as printed (general E, v = v_max + v_min + ..., the raw image error);
 # default: the project's (module docstring)

@@ -124,14 +124,7 @@ def test_the_geometry_module_imports_numpy_and_msgspec_only():
 # Copies still defined in files other sessions were editing at the same time (to be switched to
 # agents.geometry after their merge). Only these may define them; a new copy anywhere fails.
 STILL_TO_SWITCH = {
-    "agents/servo/fov_homography.py": {"Pos", "wrap"},
-    "agents/servo/homography_law.py": {"Pos"},
-    "agents/servo/visual_memory.py": {"Pos"},
-    "agents/servo/pbvs.py": {"Pos"},
-    "agents/servo/ibvs.py": {"Pos"},
-    "agents/servo/epipole_homography.py": {"Pos", "NonNeg"},
-    "agents/servo/epipolar.py": {"Pos", "NonNeg"},
-    "agents/servo/trifocal_law.py": {"Pos", "NonNeg"},
+    "agents/servo/fov_homography.py": {"wrap"},  # atan2 form; geometry.wrap may differ by an ulp
     "agents/servo/_ground.py": {"clip_action"},
     "agents/multi/heading_consensus.py": {"wrap"},
     "swarm/sensing/sensors.py": {"Positive", "NonNeg", "PosInt"},
