@@ -222,21 +222,9 @@ def assoc_rounds(ctx: MetricContext) -> float:
 def _traffic(ctx: MetricContext) -> tuple[float, float]:
     """(messages, bytes) of association messages sent so far, mean per robot."""
     from agents.multi.association.messages import AssocFeatures, AssocStatus, AssocUpdate
-    from comms.messages import encode
+    from swarm.metrics.mission import sent_traffic
 
-    st = ctx.scratch.setdefault(_KEY + "_traffic", {"msgs": 0, "bytes": 0})
-    if st.get("k") != ctx.k:
-        n = 0
-        for g, d in zip(_groups(ctx), ctx.decisions):
-            if d is None or g is None:
-                continue
-            n += 1
-            for m in d.outbox:
-                if isinstance(m, (AssocFeatures, AssocStatus, AssocUpdate)):
-                    st["msgs"] += 1
-                    st["bytes"] += len(encode(m))
-        st["k"], st["n"] = ctx.k, max(n, 1)
-    return st["msgs"] / st["n"], st["bytes"] / st["n"]
+    return sent_traffic(ctx, _KEY + "_traffic", _groups(ctx), (AssocFeatures, AssocStatus, AssocUpdate))
 
 
 @metric("assoc_msgs", unit="", doc="association messages sent per robot since the start, mean")

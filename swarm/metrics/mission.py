@@ -39,21 +39,29 @@ def mission_formed(ctx: MetricContext) -> float:
     return float(np.mean(ph == 2)) if len(ph) else float("nan")
 
 
-def _traffic(ctx: MetricContext) -> tuple[float, float]:
-    """(messages, bytes) sent since the start, mean per agent that has decided."""
+def sent_traffic(ctx: MetricContext, key: str, agents: list | None = None, types: tuple = ()) -> tuple[float, float]:
+    """(messages, codec bytes) sent since the start, mean per agent that decided this step;
+    ``agents`` (per agent, falsy: not counted) and ``types`` (empty: every type) restrict it;
+    ``key`` names its running totals in the run's scratch."""
     from comms.messages import encode
 
-    st = ctx.scratch.setdefault("traffic", {"msgs": 0, "bytes": 0, "n": 1})
+    st = ctx.scratch.setdefault(key, {"msgs": 0, "bytes": 0, "n": 1})
     if st.get("k") != ctx.k:
         n = 0
-        for d in ctx.decisions:
-            if d is None:
+        for i, d in enumerate(ctx.decisions):
+            if d is None or (agents is not None and not agents[i]):
                 continue
             n += 1
-            st["msgs"] += len(d.outbox)
-            st["bytes"] += sum(len(encode(m)) for m in d.outbox)
-        st["k"], st["n"] = ctx.k, max(n, st["n"])
+            for m in d.outbox:
+                if not types or isinstance(m, types):
+                    st["msgs"] += 1
+                    st["bytes"] += len(encode(m))
+        st["k"], st["n"] = ctx.k, max(n, 1)
     return st["msgs"] / st["n"], st["bytes"] / st["n"]
+
+
+def _traffic(ctx: MetricContext) -> tuple[float, float]:
+    return sent_traffic(ctx, "traffic")
 
 
 @metric("msgs_sent", unit="", doc="messages sent per agent since the start (every type, before loss), mean")
