@@ -27,8 +27,8 @@ agents:
     init:
       poses: [[-4.0, 1.5, -0.2]]
     goal: {pose: [0, 0, 0]}
-metrics: [servo_position_error, servo_heading_error, servo_converged_time, servo_switches, servo_last_switch]
-goal: {servo_heading_error: <= 1 deg, servo_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
+metrics: [servo_mean_position_error, servo_mean_heading_error, servo_settled_time, servo_switches, servo_last_switch]
+goal: {servo_mean_heading_error: <= 1 deg, servo_mean_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 100}
 # as a PettingZoo env (swarm.env)
-env: {reward: servo_position_error, reward_scale: -1.0}
+env: {reward: servo_mean_position_error, reward_scale: -1.0}

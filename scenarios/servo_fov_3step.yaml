@@ -20,8 +20,8 @@ agents:
     params: {k_v: 0.6, k_w: 1.0, v_max: 0.3, w_max: 0.6, normal: [0, 0, -1]}
     init: {poses: [[-2.5, 0.5, -0.25], [-2.0, -0.6, 0.3], [-2.5, 0.05, 0.0]]}
     goal: {pose: [0, 0, 0]}
-metrics: [servo_b_position_error, servo_b_heading_error, fov_violations, fov_min_margin, servo_b_step, servo_b_time_to_converge]
-goal: {fov_violations: max == 0, servo_b_heading_error: <= 1 deg, servo_b_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
+metrics: [servo_worst_position_error, servo_worst_heading_error, fov_violations, fov_min_margin, servo_law_step, servo_settled_time]
+goal: {fov_violations: max == 0, servo_worst_heading_error: <= 1 deg, servo_worst_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 200}
 # as a PettingZoo env (swarm.env)
-env: {reward: servo_b_position_error, reward_scale: -1.0}
+env: {reward: servo_worst_position_error, reward_scale: -1.0}

@@ -21,8 +21,8 @@ agents:
     # about 3 m from the target and 40-50 deg around it: the straight line of the 3-step loses the target
     init: {poses: [[0.70, 1.93, -0.55], [0.70, -1.93, 0.55], [0.75, -2.68, 0.75]]}
     goal: {pose: [0, 0, 0]}
-metrics: [servo_b_position_error, servo_b_heading_error, fov_violations, fov_min_margin, servo_b_step, servo_b_time_to_converge]
-goal: {fov_violations: max == 0, servo_b_heading_error: <= 1 deg, servo_b_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
+metrics: [servo_worst_position_error, servo_worst_heading_error, fov_violations, fov_min_margin, servo_law_step, servo_settled_time]
+goal: {fov_violations: max == 0, servo_worst_heading_error: <= 1 deg, servo_worst_position_error: <= 0.02 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 200}
 # as a PettingZoo env (swarm.env)
-env: {reward: servo_b_position_error, reward_scale: -1.0}
+env: {reward: servo_worst_position_error, reward_scale: -1.0}

@@ -28,8 +28,8 @@ agents:
     init: {poses: [[-3.05, -1.95, 0.05]]}
     # the taught route: straight 1.2 m, a 2 m-radius left turn of 86 deg, straight 1.8 m; key images every 0.6 m
     goal: {path: [[-3.0, -2.0, 0.0], [-2.4, -2.0, 0.0], [-1.8, -2.0, 0.0], [-1.209, -1.911, 0.3], [-0.671, -1.651, 0.6], [-0.233, -1.243, 0.9], [0.064, -0.725, 1.2], [0.195, -0.141, 1.5], [0.237, 0.457, 1.5], [0.28, 1.056, 1.5], [0.322, 1.654, 1.5]]}
-metrics: [servo_b_position_error, servo_b_heading_error, servo_b_step, servo_b_route_deviation]
-goal: {servo_b_position_error: <= 0.02 m, servo_b_route_deviation: max <= 0.3 m}   # success, checked after the run (swarm.verdict)
+metrics: [servo_worst_position_error, servo_worst_heading_error, servo_law_step, servo_route_deviation]
+goal: {servo_worst_position_error: <= 0.02 m, servo_route_deviation: max <= 0.3 m}   # success, checked after the run (swarm.verdict)
 record: {every: 1, flush_every: 200}
 # as a PettingZoo env (swarm.env)
-env: {reward: servo_b_position_error, reward_scale: -1.0}
+env: {reward: servo_worst_position_error, reward_scale: -1.0}

@@ -1,19 +1,16 @@
-"""Metrics of single-robot visual servoing: pose error against the scenario's goal pose, time to
-converge, and the law's switching (from ``Decision.info["mode"]``, see agents/servo/_ground.py).
+"""Metrics of single-robot visual servoing: the mean pose error against the scenario's goal pose
+(``servo_mean_*``; the worst one and the time within bounds are in servo_fov.py: ``servo_worst_*``,
+``servo_settled_time``), and the law's switching (from ``Decision.info["mode"]``, see
+agents/servo/_ground.py).
 
 Errors are averaged over every agent of the groups that have a ``goal.pose`` (or ``goal.poses``).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from swarm.metrics import MetricContext, metric
-
-POSITION_BOUND = 0.02           # m: the issue's noise-free bound
-HEADING_BOUND = math.radians(1.0)
 
 
 def goal_errors(ctx: MetricContext) -> tuple[np.ndarray, np.ndarray]:
@@ -34,30 +31,16 @@ def goal_errors(ctx: MetricContext) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(pos), np.concatenate(head)
 
 
-@metric("servo_position_error", unit="m", doc="mean distance of the robots to their goal positions")
-def servo_position_error(ctx: MetricContext) -> float:
+@metric("servo_mean_position_error", unit="m", doc="mean distance of the robots to their goal positions")
+def servo_mean_position_error(ctx: MetricContext) -> float:
     p, _ = goal_errors(ctx)
     return float(p.mean()) if len(p) else float("nan")
 
 
-@metric("servo_heading_error", unit="deg", doc="mean absolute heading error to the goal poses")
-def servo_heading_error(ctx: MetricContext) -> float:
+@metric("servo_mean_heading_error", unit="deg", doc="mean absolute heading error to the goal poses")
+def servo_mean_heading_error(ctx: MetricContext) -> float:
     _, h = goal_errors(ctx)
     return float(np.degrees(h.mean())) if len(h) else float("nan")
-
-
-@metric("servo_converged_time", unit="s",
-        doc="time since which every robot has stayed within 2 cm and 1 deg of its goal (NaN: not yet)")
-def servo_converged_time(ctx: MetricContext) -> float:
-    p, h = goal_errors(ctx)
-    inside = len(p) > 0 and bool(np.all(p < POSITION_BOUND) and np.all(h < HEADING_BOUND))
-    since = ctx.scratch.get("servo_conv_since")
-    if inside and since is None:
-        since = float(ctx.world.t)
-    elif not inside:
-        since = None
-    ctx.scratch["servo_conv_since"] = since
-    return float("nan") if since is None else since
 
 
 def _mode_changes(ctx: MetricContext) -> tuple[int, float]:

@@ -47,13 +47,13 @@ def final_rotation_error_6dof(ctx: MetricContext) -> float:
     return _worst(out)
 
 
-@metric("servo_b_position_error", unit="m", doc="planar distance from a ground robot to its goal (last key pose)")
-def servo_b_position_error(ctx: MetricContext) -> float:
+@metric("servo_worst_position_error", unit="m", doc="largest planar distance of a ground robot to its goal (last key pose)")
+def servo_worst_position_error(ctx: MetricContext) -> float:
     return _worst([float(np.hypot(*(x[0:2] - p[0:2]))) for _, g, _, x, p in _goals(ctx) if g.body.planar])
 
 
-@metric("servo_b_heading_error", unit="deg", doc="absolute heading error of a ground robot at its goal (last key pose)")
-def servo_b_heading_error(ctx: MetricContext) -> float:
+@metric("servo_worst_heading_error", unit="deg", doc="largest absolute heading error of a ground robot at its goal (last key pose)")
+def servo_worst_heading_error(ctx: MetricContext) -> float:
     return _worst([float(np.degrees(abs(wrap(x[2] - p[2])))) for _, g, _, x, p in _goals(ctx) if g.body.planar])
 
 
@@ -110,14 +110,14 @@ def lyapunov_increase(ctx: MetricContext) -> float:
     return worst
 
 
-@metric("servo_b_step", unit="", doc="the switched law's current step (FoV laws) or key image index (visual memory)")
-def servo_b_step(ctx: MetricContext) -> float:
+@metric("servo_law_step", unit="", doc="the switched law's current step (FoV laws) or key image index (visual memory)")
+def servo_law_step(ctx: MetricContext) -> float:
     vals = [float(d.info[k]) for d in ctx.decisions if d is not None for k in ("step", "key") if k in d.info]
     return max(vals) if vals else float("nan")
 
 
-@metric("servo_b_time_to_converge", unit="s", doc="time since which the robot stays within 2 cm and 1 deg of its goal (NaN before)")
-def servo_b_time_to_converge(ctx: MetricContext) -> float:
+@metric("servo_settled_time", unit="s", doc="time since which every robot stays within 2 cm and 1 deg of its goal (NaN before)")
+def servo_settled_time(ctx: MetricContext) -> float:
     ok = True
     any_goal = False
     for _, g, _, x, p in _goals(ctx):
@@ -131,14 +131,14 @@ def servo_b_time_to_converge(ctx: MetricContext) -> float:
     if not any_goal:
         return float("nan")
     if not ok:
-        ctx.scratch["servo_b_since"] = float("nan")
-    elif np.isnan(ctx.scratch.get("servo_b_since", float("nan"))):
-        ctx.scratch["servo_b_since"] = float(ctx.world.t)
-    return ctx.scratch["servo_b_since"]
+        ctx.scratch["servo_settled_since"] = float("nan")
+    elif np.isnan(ctx.scratch.get("servo_settled_since", float("nan"))):
+        ctx.scratch["servo_settled_since"] = float(ctx.world.t)
+    return ctx.scratch["servo_settled_since"]
 
 
-@metric("servo_b_route_deviation", unit="m", doc="distance from a ground robot to the taught route (polyline of goal.path)")
-def servo_b_route_deviation(ctx: MetricContext) -> float:
+@metric("servo_route_deviation", unit="m", doc="distance from a ground robot to the taught route (polyline of goal.path)")
+def servo_route_deviation(ctx: MetricContext) -> float:
     out = []
     for gcfg, g, x in zip(ctx.scenario.agents, ctx.world.groups, ctx.world.states):
         if gcfg.goal is None or not gcfg.goal.path or not g.body.planar:

@@ -38,7 +38,7 @@ class Law:
     count_param: str = "agents[0]"
     starts: tuple[tuple[float, float, float], ...] = ()
     route: tuple[tuple[float, float], ...] = ()   # visual memory: success also needs the route deviation
-    route_max: float = 0.3                        # m (the scenario's servo_b_route_deviation bound)
+    route_max: float = 0.3                        # m (the scenario's servo_route_deviation bound)
     origin: tuple[float, float, float] | None = None   # the start regions' centre (default: the goal)
     noises: tuple[float, ...] = (0.0, 0.5, 1.0)   # the full study's noise levels and seeds for this law
     seeds: tuple[int, ...] = (0, 1, 2)

@@ -164,8 +164,8 @@ def test_metrics_report_the_ground_truth_errors_and_switches(tmp_path):
     sim.run()
     run = load_run(tmp_path)
     x = run["state_robot"][-1, 0]
-    assert run["metric_servo_position_error"][-1] == np.hypot(x[0], x[1])
-    assert run["metric_servo_heading_error"][-1] == pytest.approx(abs(np.degrees(x[2])), rel=1e-12)  # atan2 wrap
+    assert run["metric_servo_mean_position_error"][-1] == np.hypot(x[0], x[1])
+    assert run["metric_servo_mean_heading_error"][-1] == pytest.approx(abs(np.degrees(x[2])), rel=1e-12)  # atan2 wrap
     modes = run["info_mode"][1:, 0]
     n_sw = int(np.sum(np.diff(modes) != 0))
     assert run["metric_servo_switches"][-1] == n_sw > 0

@@ -33,7 +33,7 @@ def test_follows_the_key_images_in_order_and_stops_at_the_last():
     assert np.hypot(s[0] - LAST[0], s[1] - LAST[1]) < 0.02  # position error at the last key pose
     assert abs(np.degrees(s[2] - LAST[2])) < 3.0  # heading is not controlled: measured < 1 deg
     # the robot stays near the taught route (it starts 5 cm off it)
-    assert tr.metric("servo_b_route_deviation").max() < 0.08
+    assert tr.metric("servo_route_deviation").max() < 0.08
     # stopped: the last states do not move
     np.testing.assert_array_equal(tr.states[-1], tr.states[-5])
 
@@ -46,7 +46,7 @@ def test_with_pixel_noise():
     assert keys == [1, 2, 3, 4]
     s = tr.states[-1][0]
     assert np.hypot(s[0] - LAST[0], s[1] - LAST[1]) < 0.03
-    assert tr.metric("servo_b_route_deviation").max() < 0.1
+    assert tr.metric("servo_route_deviation").max() < 0.1
 
 
 @pytest.mark.slow
