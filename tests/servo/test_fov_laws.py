@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from servo_b_support import run
+from servo_fixtures import run
 
 
 def _final_errors(tr, goal=(0.0, 0.0, 0.0)):

@@ -1,4 +1,4 @@
-"""servo_b tests: a runner that keeps every step's ground truth, metrics, info and events."""
+"""Servo tests: a runner that keeps every step's ground truth, metrics, info and events."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Geometry and frame conversions of the servo_b laws, against synthetic cameras and finite differences."""
+"""Geometry and frame conversions of the FoV, visual-memory and 6-dof laws, against synthetic cameras and finite differences."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from servo_b_support import run
+from servo_fixtures import run
 
 DEFAULT = "[0.25, -0.6, 1.15, -1.4708, 0.1, 0.25]"
 ROT80 = "[0.1, -0.4, 1.05, -1.5708, 1.4, 0.0]"     # 80 deg about the optical axis + offsets

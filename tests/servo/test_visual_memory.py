@@ -9,7 +9,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from servo_b_support import run
+from servo_fixtures import run
 
 # the end of the scenario's route: the last two key images of the left turn, then the straight part
 ROUTE = "[[-0.233, -1.243, 0.9], [0.064, -0.725, 1.2], [0.195, -0.141, 1.5], [0.237, 0.457, 1.5], [0.28, 1.056, 1.5]]"

@@ -1,4 +1,0 @@
-"""Fixtures of this folder; they live in servo_b_support.py, which the tests import by that
-unique name (every folder has a conftest module, and the name "conftest" clashes across them)."""
-
-from servo_b_support import *  # noqa: F401,F403
