@@ -1,5 +1,6 @@
 """The env over a world that halts invalid bodies, with behaviours that may fail beside the learner
-(issue 26): PettingZoo's own suite at full length on every scenario the env accepts, and the UAV
+(issue 26): PettingZoo's own suite at full length on every scenario the env accepts (the heavy
+vision ones at test_env.py's length), and the UAV
 env under policies that break the scenario's law or the body."""
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pettingzoo.test import api_test, parallel_api_test, seed_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import swarm.env as E
+from swarm_factories import HEAVY_SCENARIOS
 from test_env import env_scenarios, no_warnings  # noqa: F401 (autouse: no warning from swarm or the suite)
 
 UAV = "uav_adaptive_tracking"
@@ -24,10 +26,12 @@ SUITE = {
 
 @pytest.mark.slow
 @pytest.mark.parametrize("call", sorted(SUITE))
-@pytest.mark.parametrize("name", env_scenarios())
+@pytest.mark.parametrize("name", [n for n in env_scenarios() if n not in HEAVY_SCENARIOS])
 def test_pettingzoo_suite_full_length(name, call):
-    """The three calls of issue 26 on every discovered scenario (uav_adaptive_tracking raised
-    AgentFailed out of step before: the law's eq (22) went singular under random actions)."""
+    """The three calls of issue 26 at 150/60 cycles on every discovered scenario but the heavy
+    vision ones (rendered cameras: 10-30 s a call; test_env.py runs the same calls on them, at
+    fewer cycles). uav_adaptive_tracking raised AgentFailed out of step before: the law's eq (22)
+    went singular under random actions."""
     SUITE[call](name)
 
 
