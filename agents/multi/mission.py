@@ -38,8 +38,9 @@ from __future__ import annotations
 from typing import Annotated
 
 import msgspec
+import numpy as np
 
-from agents.base import Decision
+from agents.base import AgentSpec, Decision
 from agents.compose import Composite, Phase
 from agents.multi.association.behaviour import AssociationParams, DataAssociation
 from agents.multi.epipole_consensus import EpipoleConsensus
@@ -79,7 +80,7 @@ class MissionRobot(Composite):
 
     messages = (MissionStatus,)
 
-    def reset(self, spec, rng) -> None:
+    def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
         self.settled = 0   # consecutive steps aligned (links, |w_i| < align_tol)
         self.orphaned = 0  # consecutive steps without links since a neighbour formed
