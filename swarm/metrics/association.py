@@ -222,7 +222,7 @@ def assoc_rounds(ctx: MetricContext) -> float:
 def _traffic(ctx: MetricContext) -> tuple[float, float]:
     """(messages, bytes) of association messages sent so far, mean per robot."""
     from agents.multi.association.messages import AssocFeatures, AssocStatus, AssocUpdate
-    from swarm.metrics.mission import sent_traffic
+    from swarm.metrics.traffic import sent_traffic
 
     return sent_traffic(ctx, _KEY + "_traffic", _groups(ctx), (AssocFeatures, AssocStatus, AssocUpdate))
 

@@ -2,8 +2,8 @@
 are in the pipeline, and what the network carried.
 
 Phases are the composite's own ``info['phase']`` (index into ``MissionRobot.phases``:
-0 associate, 1 align, 2 form); traffic counts every message an agent's decision sent, at its
-codec size (what the transports carry), before loss.
+0 associate, 1 align, 2 form); traffic (swarm/metrics/traffic.py) counts every message an
+agent's decision sent, at its codec size (what the transports carry), before loss.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm.metrics import MetricContext, metric
+from swarm.metrics.traffic import sent_traffic
 
 MISSION = "mission_robot"
 
@@ -37,27 +38,6 @@ def mission_phase(ctx: MetricContext) -> float:
 def mission_formed(ctx: MetricContext) -> float:
     ph = _phases(ctx)
     return float(np.mean(ph == 2)) if len(ph) else float("nan")
-
-
-def sent_traffic(ctx: MetricContext, key: str, agents: list | None = None, types: tuple = ()) -> tuple[float, float]:
-    """(messages, codec bytes) sent since the start, mean per agent that decided this step;
-    ``agents`` (per agent, falsy: not counted) and ``types`` (empty: every type) restrict it;
-    ``key`` names its running totals in the run's scratch."""
-    from comms.messages import encode
-
-    st = ctx.scratch.setdefault(key, {"msgs": 0, "bytes": 0, "n": 1})
-    if st.get("k") != ctx.k:
-        n = 0
-        for i, d in enumerate(ctx.decisions):
-            if d is None or (agents is not None and not agents[i]):
-                continue
-            n += 1
-            for m in d.outbox:
-                if not types or isinstance(m, types):
-                    st["msgs"] += 1
-                    st["bytes"] += len(encode(m))
-        st["k"], st["n"] = ctx.k, max(n, 1)
-    return st["msgs"] / st["n"], st["bytes"] / st["n"]
 
 
 def _traffic(ctx: MetricContext) -> tuple[float, float]:

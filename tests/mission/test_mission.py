@@ -3,15 +3,11 @@ per-agent processes, against ground truth; the acceptance of issue 18 on seeds 0
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from loopback import run_in_loopback
 
 from swarm import config
 from swarm.runtime import Simulation
@@ -84,20 +80,7 @@ def test_robots_wait_while_the_flying_camera_is_cut_off_and_finish_after():
     assert m["formation_shape_error"] <= 2.0 and m["formation_orientation_error"] <= 2.0 and m["heading_spread"] <= 1.0
 
 
-def _can_unshare() -> bool:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return False
-    return subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
-
-
 def test_the_same_run_on_inprocess_processes_and_ray_to_the_bit():
-    pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
-    if not _can_unshare():
-        pytest.skip("needs `unshare -n` and `ip` to keep Ray on loopback")
-    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
-    cmd = f"ip link set lo up && exec {sys.executable} {HERE / 'mission_checks.py'}"
-    r = subprocess.run(["unshare", "-n", "sh", "-c", cmd], capture_output=True, text=True, env=env, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    out = json.loads(r.stdout.strip().splitlines()[-1])
+    out = run_in_loopback(HERE / "mission_checks.py")
     assert out["steps"] == 71 and out["same"] == {"inprocess": True, "processes": True, "ray": True}
     assert ALIGN in out["phases"] or FORM in out["phases"]

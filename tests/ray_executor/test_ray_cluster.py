@@ -4,22 +4,19 @@ head and a second node on this machine, kept to loopback by a network namespace 
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from loopback import require_loopback_ray
 
 HERE = Path(__file__).resolve().parent
 
 
 @pytest.mark.slow
 def test_a_two_node_cluster_runs_a_scenario_bit_identical_to_inprocess(tmp_path):
-    pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
-    if shutil.which("unshare") is None or shutil.which("ip") is None or \
-            subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
-        pytest.skip("needs `unshare -n` and `ip` to keep Ray on loopback")
+    require_loopback_ray()
     env = dict(os.environ)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"  # this venv's ray and swarm
     r = subprocess.run(["unshare", "-n", "sh", str(HERE / "ray_cluster_checks.sh"), str(tmp_path)],

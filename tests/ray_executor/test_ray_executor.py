@@ -6,38 +6,21 @@ namespace whose only interface is loopback), so nothing of Ray's is reachable fr
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from loopback import run_in_loopback
 
 HERE = Path(__file__).resolve().parent
 TESTS = HERE.parent
 
 
-def _can_unshare() -> bool:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return False
-    return subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
 
 
 
 @pytest.mark.slow
 def test_ray_matches_inprocess_to_the_bit_and_reports_a_dead_actor_by_agent():
-    pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
-    if not _can_unshare():
-        pytest.skip("needs `unshare -n` and `ip` to keep Ray on loopback")
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), str(TESTS / "foundation"), env.get("PYTHONPATH", "")])
-    env["RAY_USAGE_STATS_ENABLED"] = "0"
-    cmd = f"ip link set lo up && exec {sys.executable} {HERE / 'ray_checks.py'}"
-    r = subprocess.run(["unshare", "-n", "sh", "-c", cmd], capture_output=True, text=True, env=env, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    result = json.loads(r.stdout.strip().splitlines()[-1])
+    result = run_in_loopback(HERE / "ray_checks.py", path=(TESTS / "foundation",))
     assert result["same"] and result["steps"] == 26
     assert result["composed_same"]  # a composed behaviour gives the same bits on ray as in process
     assert "agent robot_1 failed at step 3" in result["failure"] and "actor" in result["failure"]

@@ -4,35 +4,16 @@ coordinator killed; the address probe against a live cluster and a silent port."
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from loopback import run_in_loopback
 
 HERE = Path(__file__).resolve().parent
-TESTS = HERE.parent
-
-
-def _can_unshare() -> bool:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return False
-    return subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
 
 
 def run_checks(part: str) -> dict:
-    pytest.importorskip("ray", reason="the ray extra is not installed (pip install -e '.[ray]')")
-    if not _can_unshare():
-        pytest.skip("needs `unshare -n` and `ip` to keep Ray on loopback")
-    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
-    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), str(HERE), env.get("PYTHONPATH", "")])
-    cmd = f"ip link set lo up && exec {sys.executable} {HERE / 'ray_fault_checks.py'} {part}"
-    r = subprocess.run(["unshare", "-n", "sh", "-c", cmd], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    return run_in_loopback(HERE / "ray_fault_checks.py", part, path=(HERE,), timeout=300)
 
 
 @pytest.mark.slow
