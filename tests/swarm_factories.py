@@ -55,3 +55,22 @@ def by_weight(names):
     import pytest
 
     return [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY_SCENARIOS else n for n in names]
+
+
+def run_raw(raw: dict, executor: str | None = None):
+    """(simulation, per-step results) of a raw scenario run for its ``sim.steps`` (``executor``
+    overrides ``sim.executor``); the simulation is closed after, even when a step raises."""
+    from swarm import config
+    from swarm.runtime import Simulation
+
+    if executor is not None:
+        raw = {**raw, "sim": {**raw["sim"], "executor": executor}}
+    sim = Simulation(config.validate(raw))
+    sim.reset()
+    out = []
+    try:
+        for _ in range(raw["sim"]["steps"]):
+            out.append(sim.step())
+    finally:
+        sim.close()
+    return sim, out

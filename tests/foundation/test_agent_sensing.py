@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from swarm import config
-from swarm.runtime import Simulation
+from swarm_factories import run_raw
 
 WALLS = [{"kind": "wall", "p0": list(a), "p1": list(b), "height": 2.5, "seed": i + 1}
          for i, (a, b) in enumerate([((-5, -5), (5, -5)), ((5, -5), (5, 5)), ((5, 5), (-5, 5)), ((-5, 5), (-5, -5))])]
@@ -32,15 +32,7 @@ def _raw(steps=6, rate=None, executor="inprocess", render_in="agents"):
 
 
 def _run(raw):
-    sim = Simulation(config.validate(raw))
-    sim.reset()
-    out = []
-    try:
-        for _ in range(raw["sim"]["steps"]):
-            out.append(sim.step())
-    finally:
-        sim.close()
-    return sim, out
+    return run_raw(raw)
 
 
 def _digest(results) -> str:

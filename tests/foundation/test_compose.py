@@ -13,7 +13,7 @@ import compose_behaviours  # noqa: F401 - registers t_counter, t_reader, t_phase
 from agents.compose import Stack
 from swarm import config
 from swarm.runtime import Simulation
-from swarm_factories import composed_raw
+from swarm_factories import composed_raw, run_raw
 
 
 def _raw(behaviour, params=None, n=3, steps=8):
@@ -24,16 +24,7 @@ def _raw(behaviour, params=None, n=3, steps=8):
 
 
 def _run(raw, executor="inprocess"):
-    raw = {**raw, "sim": {**raw["sim"], "executor": executor}}
-    sim = Simulation(config.validate(raw))
-    sim.reset()
-    out = []
-    try:
-        for _ in range(raw["sim"]["steps"]):
-            out.append(sim.step())
-    finally:
-        sim.close()
-    return out
+    return run_raw(raw, executor)[1]
 
 
 def _digest(results) -> str:
