@@ -16,7 +16,7 @@ ground truth:
    the initial -> current match of the same feature agrees (a three-view consistent cycle).
 3. ``columns_to_bearings``: columns -> bearing angles beta (counter-clockwise from the heading,
    BearingReading's convention) -> the deck's bearing vectors r = (lateral right, forward)
-   (agents.servo._ground.deck_bearings). The panorama is the renderer's cylindrical projection
+   (agents.servo.frames.deck_bearings). The panorama is the renderer's cylindrical projection
    (swarm.sensing.render, "omnidirectional camera"): u = (pi - beta) W / (2 pi) - 0.5 mod W, with
    pixel centres at integer u, so beta = pi - 2 pi (u + 0.5) / W wrapped to (-pi, pi]. The column
    grows clockwise (to the right as seen from inside); the heading is the centre column.
@@ -34,7 +34,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from agents.servo._ground import deck_bearings
+from agents.servo.frames import deck_bearings
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 
 __all__ = ["columns_to_bearings", "bearings_to_columns", "detect", "three_view_matches", "transfer_errors",

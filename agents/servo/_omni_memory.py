@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from agents.servo._ground import deck_bearings, match_descriptors
+from agents.servo.frames import deck_bearings
+from agents.servo.matching import match_descriptors
 from agents.vision.trifocal1d import trifocal1d_from_poses
 
 

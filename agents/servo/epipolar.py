@@ -6,9 +6,9 @@ Source: 000_591438af36df7527.txt, slides "Nonholonomic Epipolar Visual Servoing 
 cosine trajectories, the sliding surfaces, the decoupling-based controller u_db with its
 singularity phi - psi = n pi, the bounded controller u_b, the switching between them).
 
-Frame (``_ground.deck_pose``): target camera at the origin looking along +z, the robot at
+Frame (``frames.deck_pose``): target camera at the origin looking along +z, the robot at
 (x, z, phi), x lateral right, phi counter-clockwise from above, xdot = -v sin(phi),
-zdot = v cos(phi). Image x-coordinates are centred pixels (``_ground.centred_pixels``).
+zdot = v cos(phi). Image x-coordinates are centred pixels (``frames.centred_pixels``).
 
 Derivation (the extracted slides mix two sign conventions, so we derive the law again and test it
 against finite differences). Let rho = |(x, z)| and psi = atan2(x, -z) the heading that points the
@@ -32,7 +32,7 @@ and the bounded controller (the slide's with d -> -rho: the v sign flips)
 
     v_b = -k_v sign(s_t sin(phi - psi)),   w_b = -k_w sign(s_c).
 
-``sign`` has a boundary layer (``_ground.sat``) against chattering in discrete time.
+``sign`` has a boundary layer (``switching.sat``) against chattering in discrete time.
 
 Step 1 (alignment, t <= tau): e_23 and e_32 follow e^d(t) = e(0)/2 (1 + cos(pi t / tau)), e_23^d
 multiplied by sigma = -sign(e_23(0) e_32(0)) so that the robot drives forward (the desired e_23 and
@@ -96,7 +96,7 @@ starts there. Lost matches later (too few for F or H): the robot turns back towa
 the target was last seen and restarts the law from the image that shows it centred (a new first
 image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
 ``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
-bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+bearing psi) is said once (``switching.epipolar_region``): with the target centred, step 1 drives
 e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
 
 Variants (``VARIANTS``): ``paper`` the slides' law from the first image as it comes (no search,
@@ -117,8 +117,11 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
-                                  epipolar_region, ground_needs, sat, search_decision)
+from agents.geometry import clip_action
+from agents.servo.frames import centred_pixels
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import correspond, ImageMatcher
+from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 

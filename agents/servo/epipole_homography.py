@@ -55,7 +55,7 @@ starts there. Lost matches later (too few for F or H): the robot turns back towa
 the target was last seen and restarts the law from the image that shows it centred (a new first
 image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
 ``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
-bearing psi) is said once (``_ground.epipolar_region``): with the target centred, step 1 drives
+bearing psi) is said once (``switching.epipolar_region``): with the target centred, step 1 drives
 e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
 
 Variants (``VARIANTS``): ``paper`` the slides' combination from the first image (no search,
@@ -74,8 +74,11 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import (ImageMatcher, apply_variant, ModeLog, TargetSearch, centred_pixels, clip_action, correspond, cosine_decay,
-                                  epipolar_region, ground_needs, sat, search_decision)
+from agents.geometry import clip_action
+from agents.servo.frames import centred_pixels
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import correspond, ImageMatcher
+from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography

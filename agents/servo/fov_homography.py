@@ -11,7 +11,7 @@ T-curves (logarithmic spirals along which the target stays at the edge of the im
 Frames. The deck writes the robot pose (x, z, phi) in the goal camera's frame: x lateral right, z
 forward, phi counter-clockwise seen from above (xdot = -v sin phi, zdot = v cos phi), and
 p_cur ~ H p_goal in pixels centred on the principal point, OpenCV axes. ``centred_pixels``
-(agents/servo/_planar_target.py) is the one conversion from the framework's pixels; the derivation
+(agents/servo/frames.py) is the one conversion from the framework's pixels; the derivation
 of the H entries in that frame is in agents/vision/homography.py (``planar_motion_homography``):
 H = K (R - t n^T/d) K^-1 for a plane n^T X_goal = -d, so a target plane ahead of the goal camera
 has n = (0, 0, -1) and nz/d < 0. With dH/dphi = K S K^-1 H, S = [[0,0,1],[0,0,0],[-1,0,0]]:
@@ -110,8 +110,10 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ModeLog, TargetSearch, apply_variant, ground_needs, search_decision
-from agents.servo._planar_target import centred_pixels, match_descriptors, planar_homography
+from agents.servo.frames import centred_pixels
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import match_descriptors, target_homography
+from agents.servo.switching import ModeLog, search_decision, TargetSearch
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from comms.messages import Message
 
@@ -331,7 +333,7 @@ class _FovBase(Behaviour):
         self.uv[ig] = np.asarray(cam.uv)[ic]
         if len(ig) < 4:
             return None
-        H = planar_homography(self.goal_p[ig], centred_pixels(np.asarray(cam.uv)[ic], self.K), p.robust, rng=self.rng)
+        H = target_homography(self.goal_p[ig], centred_pixels(np.asarray(cam.uv)[ic], self.K), p.robust, rng=self.rng)
         # first-order low-pass of the measured entries (smooth = 1: none), against pixel noise
         self.H = H if self.H is None else self.H + p.smooth * (H - self.H)
         return self.H

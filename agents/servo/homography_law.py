@@ -8,8 +8,8 @@ based VS" (hdot13 = ax h33 w, hdot33 = (nz/d) v - (h13/ax) w, L = [[0, ax h33], 
 [0, T1], (T1, T2] and t > T2).
 
 Frame: the deck's, as derived in agents/vision/homography.py ``planar_motion_homography``: H maps
-target-image to current-image centred pixels (``_ground.centred_pixels``), the robot at (x, z, phi)
-in the target camera frame (``_ground.deck_pose``), n the plane normal in the target camera frame
+target-image to current-image centred pixels (``frames.centred_pixels``), the robot at (x, z, phi)
+in the target camera frame (``frames.deck_pose``), n the plane normal in the target camera frame
 pointing from the plane towards the camera, d > 0 its distance; for a wall facing the target at
 distance D, n = (0, 0, -1) and nz/d = -1/D. The derivatives above follow from a = x c + z s,
 b = -x s + z c with adot = b w, bdot = v - a w (tested with finite differences).
@@ -53,7 +53,11 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._ground import ImageMatcher, ModeLog, TargetSearch, apply_variant, centred_pixels, clip_action, correspond, ground_needs
+from agents.geometry import clip_action
+from agents.servo.frames import centred_pixels
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import correspond, ImageMatcher
+from agents.servo.switching import ModeLog, TargetSearch
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message

@@ -34,7 +34,9 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
-from agents.servo._planar_target import camera_twist_to_body, match_descriptors, normalised, planar_pose, scale_twist
+from agents.geometry import normalize_pixels
+from agents.servo.matching import match_descriptors
+from agents.servo.six_dof import camera_twist_to_body, planar_pose, scale_twist
 from agents.servo.pbvs import GoalTarget, target_needs
 from comms.messages import Message
 
@@ -87,7 +89,7 @@ class IBVS(Behaviour):
         ig, ic = match_descriptors(self.goal.desc, cam.desc, p.ratio)
         if len(ig) < 4:
             return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=["ibvs: target lost"])
-        s = normalised(np.asarray(cam.uv)[ic], cam.K)
+        s = normalize_pixels(cam.K, np.asarray(cam.uv)[ic])
         s_star = self.goal.m[ig]
         e = (s - s_star).reshape(-1)
         if p.depth == "desired":

@@ -31,8 +31,9 @@ import numpy as np
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
-from agents.servo._planar_target import (camera_twist_to_body, lift_to_plane, match_descriptors, normalised,
-                                         planar_pose, rotation_log, scale_twist)
+from agents.geometry import normalize_pixels
+from agents.servo.matching import match_descriptors
+from agents.servo.six_dof import camera_twist_to_body, lift_to_plane, planar_pose, rotation_log, scale_twist
 from agents.spec import CameraSpec, GoalNeed, Needs, SensorNeed
 from comms.messages import Message
 
@@ -54,7 +55,7 @@ class GoalTarget:
         self.K = np.asarray(g.K, float)
         self.desc = np.asarray(g.desc)
         self.uv = np.asarray(g.uv, float)
-        self.m = normalised(self.uv, self.K)
+        self.m = normalize_pixels(self.K, self.uv)
         nn = np.asarray(n, float)
         self.n = nn / np.linalg.norm(nn)
         self.d = float(d)
@@ -92,7 +93,7 @@ class PBVS(Behaviour):
         ig, ic = match_descriptors(self.goal.desc, cam.desc, p.ratio)
         if len(ig) < 4:
             return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=["pbvs: target lost"])
-        T_cg = planar_pose(self.goal.X[ig], normalised(np.asarray(cam.uv)[ic], cam.K))
+        T_cg = planar_pose(self.goal.X[ig], normalize_pixels(cam.K, np.asarray(cam.uv)[ic]))
         R = T_cg[:3, :3].T
         t = -R @ T_cg[:3, 3]
         thu = rotation_log(R)

@@ -9,7 +9,7 @@ sliding surfaces, the decoupling-based controller, the bounded controller and th
 The switch back from the bounded to the decoupling controller waits for |det M| >= T_h_release T_h
 (hysteresis, default 2): with noise det M hovers near T_h and the modes would chatter.
 
-Frame (``_ground.deck_bearings``; agents/vision/trifocal1d.py derives the tensor in it): x lateral
+Frame (``frames.deck_bearings``; agents/vision/trifocal1d.py derives the tensor in it): x lateral
 right of the target heading, y forward, phi counter-clockwise; a bearing is r = (lateral right,
 forward) in the camera's own frame; the robot moves as xdot = -v sin(phi), ydot = v cos(phi).
 
@@ -104,7 +104,11 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
 from agents.spec import BearingSpec, Needs
-from agents.servo._ground import ModeLog, apply_variant, clip_action, cosine_decay, deck_bearings, ground_needs, match_descriptors, sat
+from agents.geometry import clip_action
+from agents.servo.frames import deck_bearings
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import match_descriptors
+from agents.servo.switching import cosine_decay, ModeLog, sat
 from agents.servo._omni_features import OmniTriplets, ransac_trifocal
 from agents.vision.trifocal1d import estimate_trifocal1d_linear
 from comms.messages import Message

@@ -69,9 +69,9 @@ from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import BearingSpec, CameraSpec, Needs
-from agents.servo._ground import apply_variant, ground_needs
+from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.matching import image_error, match_descriptors
 from agents.servo._omni_memory import bearing_error, current_pose, key_direction, triplets as omni_triplets
-from agents.servo._planar_target import image_error, match_descriptors
 from agents.vision.essential import essential_from_fundamental, recover_pose_from_essential
 from agents.vision.fundamental import eight_point, estimate_fundamental_robust
 from comms.messages import Message

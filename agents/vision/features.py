@@ -461,8 +461,7 @@ def match_descriptors(
     pair (0 exactly for identical rows), found through one float32 matrix product and an exact
     re-check of the few candidates it leaves (see ``_exact_two_nearest``): the matches and
     distances of the float64 brute force, ties included, at about the cost of one
-    ``cv2.BFMatcher.knnMatch``. ``"gram"`` is the same search (the name of the former
-    matrix-product method, which the association and ground-servo helpers ask for). Or an OpenCV
+    ``cv2.BFMatcher.knnMatch``. Or an OpenCV
     norm (``cv2.NORM_L2``, ``cv2.NORM_HAMMING``...): OpenCV's brute force on the arrays as given
     (float32 or uint8), the numbers and tie order of ``cv2.BFMatcher.knnMatch``.
 
@@ -516,8 +515,8 @@ def match_descriptors_many(
     """:func:`match_descriptors` of ``d1`` against each set of ``d2s`` (exact L2 only): the same
     matches, distances and order as one call per set, with one matrix product for all of them
     (a robot matching its features with every neighbour's)."""
-    if metric not in ("exact", "gram"):
-        raise ValueError(f"method must be 'exact' or 'gram', got {metric!r}")
+    if metric != "exact":
+        raise ValueError(f"metric must be 'exact' or an OpenCV norm, got {metric!r}")
     if ratio is not None and not 0 < ratio <= 1:
         raise ValueError(f"ratio must be in (0, 1] or None, got {ratio!r}")
     a = np.asarray(d1)

@@ -46,7 +46,7 @@ def figure_for(behaviour: str) -> Callable:
 def _discover() -> None:
     from swarm.viz import figures
 
-    for info in pkgutil.iter_modules(figures.__path__, prefix=figures.__name__ + "."):
+    for info in pkgutil.walk_packages(figures.__path__, prefix=figures.__name__ + "."):
         importlib.import_module(info.name)
 
 

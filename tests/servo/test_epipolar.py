@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.servo._ground import centred_pixels, deck_pose
+from agents.servo.frames import centred_pixels, deck_pose
 from agents.vision.planar_motion import (fit_planar_fundamental, planar_epipoles, planar_fundamental,
                                          refine_planar_fundamental)
 from agents.servo.epipolar import (decoupling_control, depth_sensitivity, epipole_angles, epipole_jacobian,

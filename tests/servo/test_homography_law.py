@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.servo._ground import centred_pixels, deck_pose
+from agents.servo.frames import centred_pixels, deck_pose
 from agents.vision.planar_motion import planar_homography
 from agents.servo.homography_law import (_desired_rates, choose_gt, desired_h, h_outputs_jacobian, heading_from_h,
                                          homography_control)

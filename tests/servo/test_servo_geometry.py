@@ -7,8 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.servo._planar_target import (camera_twist_to_body, centred_pixels, lift_to_plane, match_descriptors,
-                                         normalised, planar_homography, planar_pose, rotation_log)
+from agents.geometry import normalize_pixels
+from agents.servo.frames import centred_pixels
+from agents.servo.matching import match_descriptors, target_homography
+from agents.servo.six_dof import camera_twist_to_body, lift_to_plane, planar_pose, rotation_log
 from agents.servo.fov_homography import (bearing_of, heading_vector, plan_five_step, subgoal_entries,
                                          subgoal_entries_slide, t_curve_heading)
 from agents.servo.ibvs import interaction_matrix
@@ -45,7 +47,7 @@ def test_measured_homography_is_the_decks_planar_form(x, y, th):
     p_goal, _ = pixels((0.0, 0.0, 0.0))
     p_cur, z = pixels((x, y, th))
     assert np.all(z > 0)
-    H = planar_homography(centred_pixels(p_goal, K), centred_pixels(p_cur, K))
+    H = target_homography(centred_pixels(p_goal, K), centred_pixels(p_cur, K))
     xd, zd, phi = planar_pose_in_target_frame(np.array([x, y, th]), np.zeros(3))
     H_deck = planar_motion_homography(xd, zd, phi, np.array([0.0, 0.0, -1.0]), 2.0, 500.0, 500.0)
     np.testing.assert_allclose(H, H_deck / H_deck[1, 1], rtol=1e-6, atol=1e-6 * 500)
@@ -239,7 +241,7 @@ def test_planar_pose_from_lifted_goal_points():
     Xc = X @ T[:3, :3].T + T[:3, 3]
     T_est = planar_pose(Xg, Xc[:, :2] / Xc[:, 2:])
     np.testing.assert_allclose(T_est, T, atol=1e-6)
-    np.testing.assert_allclose(normalised(Xc[:, :2] / Xc[:, 2:] * 500 + 320, intrinsics(500, 500, 320, 320)),
+    np.testing.assert_allclose(normalize_pixels(intrinsics(500, 500, 320, 320), Xc[:, :2] / Xc[:, 2:] * 500 + 320),
                                Xc[:, :2] / Xc[:, 2:], atol=1e-12)
 
 

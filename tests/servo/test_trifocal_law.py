@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.servo._ground import deck_bearings, deck_pose
+from agents.servo.frames import deck_bearings, deck_pose
 from agents.servo.trifocal_law import (estimate_with_prior, normalise_tensor, orientation_error, orientation_tracked,
                                        phi1_from_start, tt_matrix, tt_outputs)
 from agents.vision.trifocal1d import (bearing_vectors_from_angles, bearings_from_world, estimate_trifocal1d_linear,

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from agents.multi.association.matching import match_pair
 from agents.multi.epipole_geometry import mutual_nearest
-from agents.servo._planar_target import match_descriptors as planar_match
+from agents.servo.matching import match_descriptors as planar_match
 from agents.vision.features import (
     Features,
     descriptor_distances,
@@ -111,15 +111,14 @@ def test_mutual_matching_is_symmetric_and_a_one_to_one_map(m1, m2, seed, ratio):
     np.testing.assert_array_equal(ab.distance, descriptor_distances(a, b)[ab.idx1, ab.idx2])
 
 
-def test_gram_and_exact_distances_agree_and_find_the_same_matches():
+def test_gram_distances_agree_with_exact_and_the_matcher_has_one_metric():
     rng = np.random.default_rng(3)
     a = rng.standard_normal((60, 32))
     b = a[rng.permutation(60)] + 0.05 * rng.standard_normal((60, 32))
     np.testing.assert_allclose(descriptor_distances(a, b, "gram"), descriptor_distances(a, b), atol=1e-7)
-    e, g = match_descriptors(a, b, ratio=0.8), match_descriptors(a, b, metric="gram", ratio=0.8)
-    np.testing.assert_array_equal(e.idx1, g.idx1)
-    np.testing.assert_array_equal(e.idx2, g.idx2)
-    assert len(e) == 60
+    assert len(match_descriptors(a, b, ratio=0.8)) == 60
+    with pytest.raises(ValueError, match="metric must be 'exact' or an OpenCV norm, got 'gram'"):
+        match_descriptors(a, b, metric="gram")
 
 
 def test_empty_sets_bad_shapes_and_bad_ratio():
@@ -131,7 +130,7 @@ def test_empty_sets_bad_shapes_and_bad_ratio():
         match_descriptors(d, np.ones((3, 5)))
     with pytest.raises(ValueError, match="ratio"):
         match_descriptors(d, d, ratio=1.5)
-    with pytest.raises(ValueError, match="method"):
+    with pytest.raises(ValueError, match="metric must be"):
         match_descriptors(d, d, metric="cosine")
 
 

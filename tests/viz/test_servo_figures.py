@@ -1,4 +1,4 @@
-"""The servo figures (servo_laws.py, servo_fov.py) through their shared helpers (_servo.py):
+"""The servo figures (the swarm/viz/figures/servo package) through their shared helpers (common.py):
 each servo behaviour has its one figure function, switches are marked where the mode changes,
 and a short run of each family is drawn."""
 
@@ -12,15 +12,15 @@ from swarm import config
 from swarm.runtime.runlog import RunLog, load_run
 from swarm.runtime.tick import Simulation
 from swarm.viz import plots
-from swarm.viz.figures._servo import behaviour_groups, figures_for, switch_times
+from swarm.viz.figures.servo.common import behaviour_groups, figures_for, switch_times
 
 GROUND = ["servo_epipolar", "servo_homography", "servo_epipole_homography", "servo_trifocal"]
-SERVO_B = ["servo_fov_3step", "servo_fov_5step", "visual_memory_nav", "ibvs", "pbvs"]
+OTHER_LAWS = ["servo_fov_3step", "servo_fov_5step", "visual_memory_nav", "ibvs", "pbvs"]
 
 
 def test_every_servo_behaviour_has_exactly_one_figure_function():
     plots._discover()
-    for b in GROUND + SERVO_B:
+    for b in GROUND + OTHER_LAWS:
         assert len(plots.FIGURES.get(b, [])) == 1, b
 
 

@@ -9,7 +9,7 @@ maximum error cut uses.
 The matcher is mutual nearest neighbours in descriptor space (L2), with an absolute distance
 gate ``max_dist`` and a symmetric Lowe ratio test (the best distance must be below ``ratio``
 times the second best, both along the row and along the column): the project's one matcher,
-:func:`agents.vision.features.match_descriptors`, on "gram" distances. It makes real mistakes: a
+:func:`agents.vision.features.match_descriptors` (exact L2). It makes real mistakes: a
 feature whose landmark the neighbour does not see can still find a mutual nearest neighbour under
 the gate (a spurious link), and noise can swap close descriptors.
 
@@ -64,7 +64,7 @@ def match_pair(d_lo: np.ndarray, d_hi: np.ndarray, max_dist: float, ratio: float
     if not 0 < ratio <= 1:
         raise ValueError(f"ratio: expected a number in (0, 1], got {ratio!r}")
     m = features.match_descriptors(
-        d_lo, d_hi, metric="gram", mutual=True, ratio=None if ratio == 1.0 else ratio, ratio_both=True,
+        d_lo, d_hi, metric="exact", mutual=True, ratio=None if ratio == 1.0 else ratio, ratio_both=True,
         max_distance=np.nextafter(float(max_dist), -np.inf),  # the strict gate dist < max_dist
     )
     return m.idx1, m.idx2, m.distance

@@ -1,4 +1,4 @@
-"""What the servo figures (servo_laws.py: ground-robot laws; servo_fov.py: servo_b laws) share.
+"""What the servo figures share (ground_laws, fov, visual_memory, six_dof in this package).
 
 * :func:`figures_for`: one figure function registered for several behaviours, called with the
   behaviour's name (instead of one ``@figure_for`` wrapper per behaviour).
@@ -6,6 +6,8 @@
 * :func:`switch_times` / :func:`mark_switches`: the instants where a logged mode (law step, key
   image, controller mode) changes, drawn as dotted vertical lines.
 * :func:`image_tracks`: image-plane trajectories of the tracked points inside the image border.
+* :func:`first_group`, :func:`mark_steps`, :func:`plane_targets`, :func:`save_as`: the first group
+  running a behaviour, a law's step switches, the planar targets in a top view, a figure saved by name.
 
 No ``@figure_for`` here: discovery imports this module and finds nothing to register.
 """
@@ -19,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from swarm.runtime.runlog import RunData
-from swarm.viz.plots import figure_for, run_config, runs
+from swarm.viz.plots import figure_for, run_config, runs, save
 
 
 def figures_for(*behaviours: str) -> Callable:
@@ -73,3 +75,31 @@ def image_tracks(ax, tr: np.ndarray, cam: dict, lw: float = 0.6, margin: float =
     ax.set_aspect("equal")
     ax.set_xlabel("u [px] (right)")
     ax.set_ylabel("v [px] (down)")
+
+
+def first_group(run: RunData, behaviour: str) -> tuple[str, int, int, dict, dict]:
+    """(group name, offset, count, run config, group config) of the first group running it."""
+    cfg, groups = behaviour_groups(run, behaviour)
+    if not groups:
+        raise KeyError(behaviour)
+    gcfg, m = groups[0]
+    return m["name"], m["offset"], m["count"], cfg, gcfg
+
+
+def mark_steps(ax, t: np.ndarray, step: np.ndarray, colour="k") -> None:
+    """Vertical lines where the law's step (or key index) changes (not from the initial NaN)."""
+    mark_switches(ax, switch_times(t, step, after_nan=False), color=colour, alpha=0.7)
+
+
+def plane_targets(ax, cfg: dict) -> None:
+    first = True
+    for lm in cfg["world"]["landmarks"]:
+        if lm["kind"] == "plane":
+            o, u = np.asarray(lm["origin"]), np.asarray(lm["u_axis"], float)
+            e = o + u / np.linalg.norm(u) * lm["size"][0]
+            ax.plot([o[0], e[0]], [o[1], e[1]], "-", color="0.3", lw=4, label="target plane" if first else None)
+            first = False
+
+
+def save_as(fig, out: Path, name: str) -> Path:
+    return save(fig, out / name)

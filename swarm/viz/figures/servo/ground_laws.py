@@ -10,7 +10,7 @@ import numpy as np
 
 from swarm.runtime.runlog import RunData
 from swarm.viz.colours import distinct
-from swarm.viz.figures._servo import behaviour_groups, figures_for, mark_switches, switch_times
+from swarm.viz.figures.servo.common import behaviour_groups, figures_for, mark_switches, switch_times
 from swarm.viz.plots import goal_pose, pyplot, save
 
 # visual quantities per law: (panel title, y label with unit, [(info key, desired key or None, label)])
