@@ -53,12 +53,10 @@ cosine trajectory, input-output linearised like the slide's second row of L writ
 
 with e_21 (the initial camera's centre in the current image) from the same F(initial, current)
 and rho_e the rough distance ``rho_est`` (the initial-current distance, the slide's d_23e for
-this pair). Before, g was a constant depth_est / |e_12(tau) - e_13| with the sign of
-e_13 - e_12 taken once at the start of step 2: with noise step 1 can end metres from the target
-(see below), where that constant was several times too small and the depth step did not finish,
-and one bad e_12 at that instant (SIFT matches) gave the wrong sign for the whole step, a
-positive feedback that drove the robot away (5.4 m from pose B, rendered images). The sign now
-comes from the measured e_21 at every step. w keeps e_23 at 0 until e_12 is within ``e_near``
+this pair). g is recomputed at every step, its sign from the measured e_21: a gain fixed at the
+start of step 2 is wrong in size where noise leaves step 1 metres from the target (see below),
+and one bad e_12 at that instant (SIFT matches) would fix the wrong sign, a positive feedback,
+for the whole step. w keeps e_23 at 0 until e_12 is within ``e_near``
 px of e_13, where F(current, target) loses its baseline. Limitation: an initial view on the
 target's axis gives no depth information (e_12 = e_13 and e_21 = 0 along the whole axis); g is
 floored by ``sin_min`` and the depth is then not corrected.

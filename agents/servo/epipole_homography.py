@@ -27,21 +27,17 @@ t0 = tau: the slide's piecewise trajectories h13^d, h33^d ("Nonholonomic Homogra
 based", tracking slide) from the values at tau, with T1 = tau_h / 2 and T2 = tau_h after t0, and
 g_t = h13^d(T1) re-chosen at every step before T1 from the heading phi measured from H itself
 (``homography_law.choose_gt``, ``heading_from_h`` with the plane's normal direction
-``plane_normal``), so that the predicted heading at T2 is 0. tau_h = 20 s (15 s before): near the
-target a noise-driven sign change of e_23 can put step 1 on the epipolar law's backward branch
-(agents/servo/epipolar.py, "Noise") and the blend can leave the robot up to ~4 m behind the
-target; with 15 s the H block then ran at the 0.5 m/s limit, h33 lagged h33^d (which the heading
-prediction of g_t integrates) and from pose A with rendered images it ended 7.4 cm / 0.86 deg off
-(seed 0); with 20 s, 0.48 cm / 0.08 deg.
+``plane_normal``), so that the predicted heading at T2 is 0. tau_h (20 s) is long enough that
+the H block does not run at the speed limit from the ~4 m behind the target where a noise-driven
+sign change of e_23 can leave step 1 on the epipolar law's backward branch (agents/servo/epipolar.py,
+"Noise"): saturated, h33 lags h33^d, which the heading prediction of g_t integrates.
 
-Why g_t (the cause of the noisy results before): h13 = 0 and h33 = 1 hold on the whole circle
-{(D sin phi, D (1 - cos phi), phi)} through the goal (D the plane's distance, 5 m here), so a
-homography block that only drives h13 -> 0, h33 -> 1 along cosines (as before) keeps whatever
-heading error phi step 1 leaves and ends D |sin phi| from the goal. Step 1 ends near the target,
-where the epipoles are noisiest (10-30 px within 1 m with 0.5 px pixel noise), so it left up to
-~0.8 deg (0.5 px) and ~1.4 deg (rendered images, SIFT) of heading, hence the 1-7 cm and 12-19 cm
-measured before (5 m x 1.4 deg = 12 cm). Choosing g_t from the heading measured from H removes
-that degree of freedom as in the H law alone.
+Why g_t: h13 = 0 and h33 = 1 hold on the whole circle {(D sin phi, D (1 - cos phi), phi)} through
+the goal (D the plane's distance), so a homography block that only drives h13 -> 0, h33 -> 1 along
+cosines keeps whatever heading error phi step 1 leaves and ends D |sin phi| from the goal. Step 1
+ends near the target, where the epipoles are noisiest (10-30 px within 1 m with 0.5 px pixel
+noise), so that heading error is not small (about 1 deg: 9 cm at D = 5 m). Choosing g_t from the
+heading measured from H removes that degree of freedom, as in the H law alone.
 
 Estimation (agents.vision.planar_motion): F is ``planar_fundamental`` (RANSAC, linear fit,
 Sampson refit on the inliers), H ``planar_homography`` (RANSAC, least squares on the inliers).

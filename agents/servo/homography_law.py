@@ -139,9 +139,9 @@ def stretched_times(h13_0: float, h33_0: float, gt: float, ax: float, d_over_nz:
 
     Under tracking v = (d/nz) (dh33^d/dt + h13^d dh13^d/dt / (ax^2 h33^d)) (the slide's L^-1 with
     nu = dh^d/dt), which scales as 1/T at a given shape; its largest value on the planned
-    trajectories fixes the factor. From far starts (h33(0) > 2: more than the plane's distance
-    behind the goal) the fixed times made v saturate for seconds, h33 lagged h33^d, and the heading
-    chosen through g_t, which assumes tracking, was missed (7.8 cm, 0.9 deg from 7 m)."""
+    trajectories fixes the factor. With fixed times, v saturates for seconds from far starts
+    (h33(0) > 2: more than the plane's distance behind the goal), h33 lags h33^d, and the heading
+    chosen through g_t, which assumes tracking, is missed."""
     ts = np.linspace(0.0, T2, n)
     out = [desired_h(t, h13_0, h33_0, gt, T1, T2) for t in ts]
     h13, dh13, h33, dh33 = (np.array([o[i] for o in out]) for i in range(4))
@@ -156,11 +156,9 @@ def refine_planar_motion(H: np.ndarray, xg: np.ndarray, xc: np.ndarray, normal: 
     transfer errors of the matches xg -> xc (centred pixels), started from the decomposition of H.
 
     The deck's H has 3 degrees of freedom for a known plane normal (``planar_motion_homography``)
-    where the linear fit has 6; the linear fit's algebraic error also biases it with noisy pixels.
-    Measured with 0.5 px on the scenario's 50 wall points, from 5 m behind and 3.5 m to the side of
-    the goal: the heading from the linear fit erred by -1.0 to -1.4 deg (mean) over 12 s while the
-    wall was seen obliquely, and the heading fixed through g_t with it ended 7-8 cm from the goal
-    (1.5 cm with the true heading). Noise-free the fit is exact and this returns H."""
+    where the linear fit has 6; the linear fit's algebraic error also biases it with noisy pixels,
+    most while the wall is seen obliquely (about 1 deg of heading with 0.5 px on 50 points), and
+    g_t carries that bias to the goal. Noise-free the fit is exact and this returns H."""
     from scipy.optimize import least_squares
 
     n = np.asarray(normal, float)
