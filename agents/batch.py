@@ -12,7 +12,7 @@ call for all the agents of its group, with
 
 Row j of everything is ``agents[j]``. ``BatchDecision.decision(j)`` is agent j's
 :class:`~agents.base.Decision`, which must equal what ``agents[j].step`` gives on the same input,
-to the bit (the per-agent step is the reference; tests/foundation/test_batched.py checks it).
+to the bit (the per-agent step is the reference; tests/swarm/runtime/test_batched.py checks it).
 """
 
 from __future__ import annotations

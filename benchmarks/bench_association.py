@@ -40,7 +40,7 @@ import networkx as nx
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "association"))
+sys.path.insert(0, str(ROOT / "tests" / "agents" / "multi" / "association"))
 
 from agents.multi.association import oracle  # noqa: E402
 from agents.multi.association.node import NodeConfig  # noqa: E402

@@ -2,7 +2,7 @@
 and pixel noise, every failure named by its start region and reason, and a map of the failing
 starts per law.
 
-The grid (tests/servo/servo_grid.py, ``laws``): the pinhole laws (epipolar, epipoles +
+The grid (tests/agents/servo/servo_grid.py, ``laws``): the pinhole laws (epipolar, epipoles +
 homography, homography, FoV 3-step and 5-step) start on rings 1, 3, 5, 7 m from the goal at
 bearings -45 ... 45 deg behind it (their targets are ahead of the goal: a start beyond them sees
 nothing), the trifocal law (omnidirectional) on rings 1, 3, 5 m all around (its room is 14 x 12 m);
@@ -34,7 +34,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "servo"))
+sys.path.insert(0, str(ROOT / "tests" / "agents" / "servo"))
 
 from servo_grid import Law, failure_reason, laws, run_batch, start_region  # noqa: E402
 

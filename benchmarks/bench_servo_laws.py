@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "servo"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents" / "servo"))
 
 from servo_run import run_servo  # noqa: E402
 

@@ -49,7 +49,7 @@ WHY = {
     "omega_v_feedforward": "(26) neglects Omega^v' ('high gain'), with k4 = 2.5 it is not high: Omega^v' keeps "
                            "forcing delta4 along the circle and the estimates settle ~3 % off",
     "x_term": "the printed X has the opposite sign on its rho^ and b^ terms and m for m^2: D(F^v/m) = Y + X rho~ "
-              "+ A rho^' holds with the derived X only (tests/uav/test_uav_terms.py)",
+              "+ A rho^' holds with the derived X only (tests/agents/servo/uav/test_uav_terms.py)",
     "eps_estimate": "eq (10) fits the 8-parameter homography; with the INS attitude (which (10) uses for n "
                     "anyway) only eps is unknown: 3 parameters, 2.6x less depth noise and 20x less bias at 1 px",
     "eps_filter": "observer of eq (12) on eps (INS Omega and V, L = 2/s): removes the per-frame noise that "

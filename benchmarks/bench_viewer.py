@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "viz"))
+sys.path.insert(0, str(ROOT / "tests" / "swarm" / "viz"))
 
 
 def scenario(n: int, steps: int):

@@ -7,7 +7,7 @@
 #   moving:        --set agents[0].params.v=0.1        loss: --set comms.loss=0.2
 #   pixel noise:   --set agents[0].sensors.camera.noise_px=0.5
 #   heading_consensus's information pattern: --set agents[0].params.pairing=latest
-#   rendered images + SIFT: see RENDERED in tests/epipole_consensus/test_epicons_scenario.py
+#   rendered images + SIFT: see RENDERED in tests/agents/multi/epipole_consensus/test_epicons_scenario.py
 name: epipole_consensus
 description: 8 robots align their headings from epipoles of shared images
 source: 000_591438af36df7527.txt, "Multi robot control based on epipoles"

@@ -8,7 +8,7 @@
 # Variants by --set:
 #   in one process:    sim.executor=inprocess           on Ray: sim.executor=ray
 #   harsher network:   comms.loss=0.3 comms.latency=3
-#   no flying camera link for a while: see tests/mission/test_mission.py (link cut)
+#   no flying camera link for a while: see tests/agents/multi/mission/test_mission.py (link cut)
 name: mission
 description: 6 robots label features, align, then form under a flying camera
 source: 000_591438af36df7527.txt, multi-robot sections (association, epipole consensus, flying camera)

@@ -584,7 +584,7 @@ def _landmark_views() -> tuple[np.ndarray, np.ndarray]:
 
 
 def _vision_scene():
-    """The vision test scene (tests/vision/vision_scenes.py): K, image size, its first camera, planes."""
+    """The vision test scene (tests/agents/vision/vision_scenes.py): K, image size, its first camera, planes."""
     from agents.vision.camera_geometry import intrinsics, look_at
     from swarm.sensing.render import box_solid, floor_plane, wall_plane
 

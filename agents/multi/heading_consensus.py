@@ -15,7 +15,7 @@ The sum runs over the inbox in its order (sender, seq), one addition after the o
 step (``step_batch``, one call for the whole group) does the same maths on arrays: each term by the
 same float operations (``wrap`` on arrays is bit-equal to the scalar one), the sums by
 ``np.bincount``, which also adds each receiver's terms one after the other in inbox order, from
-0.0: so each robot's w is the per-agent step's, to the bit (tests/foundation/test_batched.py).
+0.0: so each robot's w is the per-agent step's, to the bit (tests/swarm/runtime/test_batched.py).
 """
 
 from __future__ import annotations

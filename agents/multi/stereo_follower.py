@@ -108,7 +108,7 @@ class StereoFollowerParams(msgspec.Struct, forbid_unknown_fields=True):
     feedforward: Literal["kalman", "none"] | None = None  # None: kalman (project), none (paper)
     centre: Literal["blob", "hough"] | None = None  # None: blob (project), hough (paper)
     row_check: bool | None = None  # reject pairs more than max_row_gap apart; None: on (project), off (paper)
-    # leader tracker (agents.multi.leader_tracker): the blob centres' column std (tests/stereo:
+    # leader tracker (agents.multi.leader_tracker): the blob centres' column std (tests/agents/multi/stereo:
     # disparity errors up to 0.12 px); the leader's acceleration spectral density (on the circle
     # v_T w_T = 0.028 m/s^2, which the tracker's model absorbs; this lets it follow the sine's
     # reversal); the leader's speed std at the first fix (it drives at 0.2 m/s)

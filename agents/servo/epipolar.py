@@ -187,7 +187,7 @@ def depth_sensitivity(e12: float, e21: float, alpha: float, rho12: float, sin_mi
 
     (for the pair (target, current) our ``epipole_jacobian`` has the opposite sign, d_23 = -rho;
     here camera 1 is behind the robot, so the slide's sign is kept; checked against finite
-    differences in tests/servo/test_epipolar.py). rho_12 (initial-current distance) is a rough
+    differences in tests/agents/servo/test_epipolar.py). rho_12 (initial-current distance) is a rough
     estimate (``rho_est``); |sin| is floored at ``sin_min`` (the robot moving along the initial
     camera's ray carries no depth information)."""
     s = np.sin(np.arctan(e21 / alpha))

@@ -1,5 +1,5 @@
 """The frames of the servo laws and the conversions into them, each in one named function with a
-test (tests/servo).
+test (tests/agents/servo).
 
 Source: 000_591438af36df7527.txt, slides "Nonholonomic Epipolar Visual Servoing - FM based" to
 "Visual control - TT based". The deck writes every ground law in the target's planar frame:

@@ -53,7 +53,7 @@ estimate loses rank: at C2 = C3 the table gives T_ijk = a_i B_jk, a = (ty1, -tx1
 [c2, s2]], and every a' (x) B satisfies the triplets (a 2D null space). With noise the plain
 estimate (the smallest singular vector) then wanders in it: the tensor's a part drifts, T122/T112
 crosses 0/0 (the robot turns by pi) and the sign of xi1's response to v can flip (the robot drives
-away). Three measures, each tested (tests/servo/test_trifocal_law.py):
+away). Three measures, each tested (tests/agents/servo/test_trifocal_law.py):
 
 * ``estimate_with_prior``: the tensor is (S + prior e8 I)^-1 t_prev (S = A^T A / N of the design
   matrix, e8 its smallest eigenvalue, i.e. the residual level): one step of shifted inverse

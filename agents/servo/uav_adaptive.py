@@ -34,7 +34,7 @@ The law, with D x := x_dot + Omega x x for body vectors (so D(R^T a) = R^T a_dot
     Omega_3' = -k5 Omega_3                                                          (28)
     Gamma = I Omega' + Omega x I Omega                                              (27)
 
-Where the extracted text is garbled we derived it again (by hand; tests/uav/test_uav_terms.py
+Where the extracted text is garbled we derived it again (by hand; tests/agents/servo/uav/test_uav_terms.py
 checks every term against finite differences of the closed loop):
 
 * eq (17) is printed "F^v / k1": it is F^v / m (an acceleration; otherwise eq (16) does not
@@ -69,7 +69,7 @@ without tilting past 90 deg (the world halts a flipped vehicle), so k1 = 2.5 is 
 that start. Near the path delta1 ~ (m/k1) rho b~ w, so (15) reads b~' = -gamma1 (m/k1) rho
 |eps_d'|^2 b~: b^ adapts with the time constant 1 / (gamma1 (m/k1) rho |eps_d'|^2), about
 4.6e4 s with gamma1 = 1/400, and the printed law tracks the circle with a standing error. A, X, Y
-and (24) are exact (tests/uav/test_uav_terms.py).
+and (24) are exact (tests/agents/servo/uav/test_uav_terms.py).
 
 ``variant: default`` - the paper's law with these changes (the effect of each alone is tabulated
 by benchmarks/bench_uav.py):

@@ -14,7 +14,7 @@ has the axes M = MOUNTS['down'] (columns: camera x, y, z in body axes). So we ta
 
 in the one function :func:`framework_to_paper` (and its inverse for the torque). With these,
 the paper's force (5) F = m g R^T e3 - T e3 (E_z down) is the framework's F = T e3 - m g R^T e3
-(z up), mapped by M^T; tests/uav check it.
+(z up), mapped by M^T; tests/agents/servo/uav check it.
 
 Errors (flat projection p = P / Z, calibrated with K^-1). With H = R^T + t n*^T / d* (eq 8),
 t = -R^T xi, the Euclidean homography is recovered from the points up to scale; its middle

@@ -8,7 +8,7 @@ lies behind the camera. Textures are prefiltered: each pixel samples the mip lev
 pyramid) of its footprint, so distant or oblique planes do not alias. Optional Gaussian blur and
 pixel noise; deterministic for a seed. Each plane is processed only in the image window of its
 outline (clipped at the near plane, widened by a texel of its coarsest level), which gives the
-bytes of processing the whole frame (tests/vision/test_vision_render.py) at about 1.3-1.5x the
+bytes of processing the whole frame (tests/agents/vision/test_vision_render.py) at about 1.3-1.5x the
 time of bare cv2.warpPerspective calls of the same planes (``swarm bench render``).
 
 ``render_panorama`` is the omnidirectional camera (a cylindrical projection, column = azimuth):

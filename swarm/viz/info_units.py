@@ -3,7 +3,7 @@
 One table per behaviour (its ``name``), key -> unit; ``-`` is a number without unit (a count, a
 flag, an index, a ratio, a homography entry of a normalised image). A composite's layer keys are
 ``<layer>.<key>`` and take the layer's table; ``phase`` and ``unrouted`` are the composite's own.
-A key missing here is plotted with the unit ``?`` and the figure test (tests/viz) fails: a new
+A key missing here is plotted with the unit ``?`` and the figure test (tests/swarm/viz) fails: a new
 behaviour adds its table here with its figures.
 
 Pixel quantities are image coordinates from the principal point unless the law says otherwise;

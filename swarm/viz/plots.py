@@ -11,7 +11,7 @@ written by :func:`save`.
 Every figure has a title, axis labels with units in brackets (``[-]``: a number without unit;
 units of info keys: swarm/viz/info_units.py), a legend where an axes has more than one series,
 and colours that do not repeat within the figure (:func:`swarm.viz.colours.distinct`); the
-figure test of tests/viz checks these on every shipped scenario's figures. :func:`keeping`
+figure test of tests/swarm/viz checks these on every shipped scenario's figures. :func:`keeping`
 hands the Figure objects out instead of closing them (for such checks).
 """
 

@@ -2,7 +2,7 @@
 
 Used by the browser test and by hand::
 
-    python tests/viz/browser.py http://127.0.0.1:8080 /tmp/shot.png
+    python tests/swarm/viz/browser.py http://127.0.0.1:8080 /tmp/shot.png
 """
 
 from __future__ import annotations

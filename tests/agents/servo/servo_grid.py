@@ -1,5 +1,5 @@
 """Global behaviour of the ground servo laws from a grid of starts (issue 20): the grid, one batch
-run of many independent robots, and the success test. Shared by tests/servo/test_servo_grid.py
+run of many independent robots, and the success test. Shared by tests/agents/servo/test_servo_grid.py
 (a small fixed subset) and benchmarks/bench_servo_grid.py (the full study).
 
 A batch is one simulation of the law's shipped scenario with one robot per start (the robots do

@@ -144,7 +144,7 @@ def test_example_rollout_prints_both_returns_and_expert_wins():
     import sys
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     r = subprocess.run([sys.executable, str(root / "examples" / "pettingzoo_rollout.py"), "--cycles", "40"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

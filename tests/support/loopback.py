@@ -1,5 +1,5 @@
 """Ray in a loopback-only network namespace for the tests (Ray binds beyond loopback): the one
-place that checks ``unshare -n`` and runs a Python check script there (imported by name: tests/
+place that checks ``unshare -n`` and runs a Python check script there (imported by name: tests/support
 is on sys.path)."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-TESTS = Path(__file__).resolve().parent
+SUPPORT = Path(__file__).resolve().parent
 
 
 def require_loopback_ray() -> None:
@@ -25,12 +25,12 @@ def require_loopback_ray() -> None:
 
 
 def run_in_loopback(script: Path, *args: str, path: tuple[Path, ...] = (), timeout: float = 600) -> dict:
-    """Run ``python script args`` in a new network namespace with only loopback up (tests/ and
-    ``path`` on PYTHONPATH) and return the JSON of its last stdout line; the test fails with the
+    """Run ``python script args`` in a new network namespace with only loopback up (tests/support
+    and ``path`` on PYTHONPATH) and return the JSON of its last stdout line; the test fails with the
     script's stderr when it exits non-zero."""
     require_loopback_ray()
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
-    env["PYTHONPATH"] = os.pathsep.join([str(TESTS), *map(str, path), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(SUPPORT), *map(str, path), env.get("PYTHONPATH", "")])
     cmd = f"ip link set lo up && exec {sys.executable} {script} {' '.join(args)}"
     r = subprocess.run(["unshare", "-n", "sh", "-c", cmd], capture_output=True, text=True, env=env, timeout=timeout)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -44,7 +44,7 @@ def test_a_bad_host_or_port_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys
 def test_the_real_entry_point_does_not_hang_on_a_bad_port(tmp_path):
     cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", "99999", "--quiet",
            "--steps", "3", "--out", str(tmp_path / "run")]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=Path(__file__).parents[2])
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=Path(__file__).parents[3])
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, p.stderr
     assert p.stderr.startswith("swarm: error: --port 99999")
 

@@ -12,7 +12,6 @@ import pytest
 from loopback import run_in_loopback
 
 HERE = Path(__file__).resolve().parent
-TESTS = HERE.parent
 
 
 
@@ -20,7 +19,7 @@ TESTS = HERE.parent
 
 @pytest.mark.slow
 def test_ray_matches_inprocess_to_the_bit_and_reports_a_dead_actor_by_agent():
-    result = run_in_loopback(HERE / "ray_checks.py", path=(TESTS / "foundation",))
+    result = run_in_loopback(HERE / "ray_checks.py")
     assert result["same"] and result["steps"] == 26
     assert result["composed_same"]  # a composed behaviour gives the same bits on ray as in process
     assert "agent robot_1 failed at step 3" in result["failure"] and "actor" in result["failure"]

@@ -280,7 +280,7 @@ def test_cli_holds_the_view_after_the_run_until_ctrl_c(tmp_path):
     port = free_port()
     cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", str(port), "--quiet",
            "--steps", "5", "--out", str(tmp_path / "run")]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[2])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[3])
     try:
         lines = []
         while not lines or "until Ctrl-C" not in lines[-1]:

@@ -22,7 +22,7 @@ from swarm_factories import consensus_raw
 from swarm import config
 from swarm.runtime import RunLog, Simulation, load_run
 
-HERE = Path(__file__).resolve().parent
+SUPPORT = Path(__file__).resolve().parents[2] / "support"  # misbehaving.py
 
 
 def cli(tmp_path: Path, raw: dict, *extra: str) -> tuple[subprocess.Popen, Path]:
@@ -32,7 +32,7 @@ def cli(tmp_path: Path, raw: dict, *extra: str) -> tuple[subprocess.Popen, Path]
     f.write_text(yaml.safe_dump(raw))
     out = tmp_path / "run"
     code = "import sys, misbehaving; from swarm.cli import main; sys.exit(main(sys.argv[1:]))"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SUPPORT), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.Popen([sys.executable, "-c", code, "run", str(f), "--quiet", "--out", str(out), *extra],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env,
                          start_new_session=True)

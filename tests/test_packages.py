@@ -15,7 +15,7 @@ import swarm
 from swarm import config
 from swarm.registry import IMPORT_ERRORS, behaviours, plugin_modules, scenario_files
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("mod", [agents, comms, swarm, scenarios])
@@ -194,3 +194,20 @@ def test_the_map_checker_sees_a_forbidden_import(tmp_path, monkeypatch):
     f = tmp_path / "m.py"
     f.write_text("def f():\n    from swarm.runtime import tick\n    import comms.graph\n")
     assert _module_imports(f) == {"swarm.runtime.tick", "comms.graph"}
+
+
+def _mirrors(folder: Path) -> bool:
+    """tests/<path> mirrors <path>: a package folder, or a module (``<path>.py``) or modules
+    named after it (``<path>_*.py``: tests/agents/multi/stereo for stereo_follower.py, ...)."""
+    rel = folder.relative_to(ROOT / "tests")
+    target = ROOT / rel
+    return target.is_dir() or target.with_suffix(".py").is_file() or any(target.parent.glob(f"{target.name}_*.py"))
+
+
+def test_the_test_tree_mirrors_the_packages():
+    folders = [d for d in (ROOT / "tests").rglob("*") if d.is_dir() and any(d.glob("*.py"))
+               and "support" not in d.relative_to(ROOT / "tests").parts]
+    assert folders, "no test folders found"
+    assert not [d.relative_to(ROOT).as_posix() for d in folders if not _mirrors(d)]
+    # and the checker sees a folder that mirrors nothing
+    assert not _mirrors(ROOT / "tests" / "agents" / "servo_b")

@@ -55,7 +55,7 @@ def test_live_view_renders_and_pause_stops_the_simulation(tmp_path):
     cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", str(port), "--quiet",
            "--out", str(out), "--steps", "1000000", "--set", "view.speed=20", "--set", "record.flush_every=5",
            "--set", "agents[0].params.v=0.0"]  # robots turn on the spot: they stay in view
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[2])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[3])
     try:
         line = proc.stdout.readline()
         assert line.startswith("live view: http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
@@ -120,7 +120,7 @@ def test_a_tab_opened_after_the_run_finds_the_panel_and_the_scene(tmp_path):
     port = free_port()
     cmd = [sys.executable, "-m", "swarm.cli", "run", "heading_consensus", "--view", "--port", str(port), "--quiet",
            "--out", str(out), "--steps", "40", "--set", "view.speed=0", "--set", "agents[0].params.v=0.0"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[2])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[3])
     try:
         lines = []
         while not lines or "until Ctrl-C" not in lines[-1]:

@@ -1,4 +1,4 @@
-"""Small scenarios built in code, for the tests (imported by name: tests/ is on sys.path)."""
+"""Small scenarios built in code, for the tests (imported by name: tests/support is on sys.path)."""
 
 from __future__ import annotations
 

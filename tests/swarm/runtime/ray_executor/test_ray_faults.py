@@ -1,5 +1,5 @@
 """Ray faults, on a local Ray kept to loopback in a network namespace of its own (as
-tests/ray_executor does): an actor killed, an actor stopped, a wrong-shape action, the
+tests/swarm/runtime/ray_executor does): an actor killed, an actor stopped, a wrong-shape action, the
 coordinator killed; the address probe against a live cluster and a silent port."""
 
 from __future__ import annotations
