@@ -228,3 +228,33 @@ def test_corners_of_the_instance_range(n, m, gate, resolution):
     run = run_offline(inst, cfg, wire=False, latency=1)
     check_against_oracle(inst, cfg, run, edges_of(inst.graph()))
     assert_consistent(distributed_labels(run.nodes))
+
+
+def test_phases_run_forward_and_a_quiet_team_only_beacons():
+    """Without news (fixed graph, no loss): a robot leaves DISCOVER once (settled is monotone),
+    stays DONE once done, and once the whole team is quiet each robot sends one beacon status
+    every ``hello_every`` ticks and nothing else (node.py, Quiet)."""
+    from agents.multi.association.node import DISCOVER, DONE
+
+    inst = random_instance(np.random.default_rng(3), 6, 20, noise=0.1)
+    cfg = NodeConfig(max_dist=1.3, resolution="max_error_cut", hello_every=3)
+    phases, sent, quiet = [], [], []
+
+    def record(k, nodes):
+        phases.append([nd.phase for nd in nodes])
+        sent.append([nd.progress.messages for nd in nodes])
+        quiet.append(all(nd.quiet() for nd in nodes))
+
+    run = run_offline(inst, cfg, latency=1, min_ticks=60, wire=False, each_tick=record)
+    assert run.completed and run.ticks >= 60
+    phases, sent = np.array(phases), np.diff(np.array(sent), axis=0, prepend=0)
+    assert (phases[0] == DISCOVER).all() and (phases[-1] == DONE).all()
+    for p in phases.T:
+        left = np.flatnonzero(p != DISCOVER)[0]
+        assert (p[left:] != DISCOVER).all()
+        assert (p[np.flatnonzero(p == DONE)[0]:] == DONE).all()
+    start = max(k for k in range(len(quiet)) if not quiet[k]) + 2   # sends after every robot was quiet
+    assert len(quiet) - start > 4 * cfg.hello_every
+    for s in sent[start:].T:
+        assert set(s.tolist()) <= {0, 1}
+        assert (np.diff(np.flatnonzero(s)) == cfg.hello_every).all()
