@@ -64,9 +64,6 @@ from agents.multi.association.messages import AssocFeatures, AssocStatus, AssocU
 from agents.multi.association.node_state import Neighbour, OwnFeatures, Progress, Sending, Termination
 from agents.multi.association.views import RESOLUTIONS, Resolution, View
 
-__all__ = ["DISCOVER", "PROPAGATE", "RESOLVE", "DONE", "NodeConfig", "OwnLabels", "Tick", "AssociationNode",
-           "Neighbour", "Progress"]
-
 DISCOVER, PROPAGATE, RESOLVE, DONE = 0, 1, 2, 3
 
 
@@ -324,11 +321,11 @@ class AssociationNode:
             t.out.append(self._update_msg(lo, hi))
 
     def _catch_up_peers(self, t: Tick) -> None:
-        """Entry, per established live peer j with a status (in robot order): j's status, composed
-        after the versions it lacks would have reached it, still lacks them, and it was composed
-        after the last catch-up sent to j. Exit: j is sent its missing versions (addressed, only
-        the entries of features linked to j, when j's agent id is known; else in full to all),
-        the catch-up recorded."""
+        """Entry, per established live peer j with a status (in robot order): j's latest status
+        still lacks versions that would have reached it when it was composed, and the last
+        catch-up to j would have reached it too. Exit: j is sent every version from the one it
+        lacks (addressed, only the entries of features linked to j, when j's agent id is known;
+        else in full to all), the catch-up recorded."""
         log = self.sent.log
         for j in sorted(self.nbrs):
             nb = self.nbrs[j]
