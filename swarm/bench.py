@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import gc
 import math
-import multiprocessing as mp
 import os
 import sys
 import time
@@ -54,7 +53,6 @@ from typing import Callable, TextIO
 
 import numpy as np
 
-from comms.messages import encode
 
 
 def _rate(fn: Callable[[], None], min_time: float = 1.0, min_reps: int = 3) -> float:
@@ -230,7 +228,6 @@ def _world_sensing_rates(n: int, quick: bool, materialised: bool = False) -> tup
                 obs[i]["camera"], obs[i]["compass"]
         sim.world = sim.world.step(list(u), 0.1, stacked=(u,))
 
-    body = sim.world.groups[0].body
     cam = sim.sensing.sensors[0]["camera"]
     K, Tbc = cam.p.K(), cam.T_body_camera
     P = sim.world.landmarks.points

@@ -64,7 +64,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for category in sorted(by_category, key=lambda c: list(CATEGORIES.values()).index(c) if c in CATEGORIES.values() else 9):
         print(f"{category}:")
         print("\n".join(by_category[category]))
-    print(f"(* the flagship, what `swarm run` runs; times: a typical `swarm run NAME` on 2 cores)")
+    print("(* the flagship, what `swarm run` runs; times: a typical `swarm run NAME` on 2 cores)")
     return 0
 
 
@@ -143,7 +143,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         code = 1
     except KeyboardInterrupt:
         started = (out / "meta.json").exists()
-        print(f"\nswarm: interrupted; " + (f"the run log so far is in {out}" if started else "the run had not started"),
+        print("\nswarm: interrupted; " + (f"the run log so far is in {out}" if started else "the run had not started"),
               file=sys.stderr)
         if not started and not args.out and not any(out.iterdir()):
             out.rmdir()  # the default folder made for a run that never started

@@ -9,6 +9,7 @@ import inspect
 import pkgutil
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from agents.base import AgentSpec, Behaviour
 from agents.compose import Composite, Stack, load_layer_class

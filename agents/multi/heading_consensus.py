@@ -13,20 +13,19 @@ the headings reach a common value (the consensus protocol of the "Multi-robot sy
 
 The sum runs over the inbox in its order (sender, seq), one addition after the other. The batched
 step (``step_batch``, one call for the whole group) does the same maths on arrays: each term by the
-same float operations (``wrap`` on arrays is bit-equal to the scalar one), the sums by
+same float operations (agents.geometry's ``wrap`` on arrays is bit-equal to the scalar one), the sums by
 ``np.bincount``, which also adds each receiver's terms one after the other in inbox order, from
 0.0: so each robot's w is the per-agent step's, to the bit (tests/swarm/runtime/test_batched.py).
 """
 
 from __future__ import annotations
 
-import math
-from typing import Annotated
 
 import msgspec
 import numpy as np
 
 from agents.base import Behaviour, Decision
+from agents.geometry import Pos, wrap
 from agents.batch import BatchDecision, StackedObservation
 from agents.observations import Observation
 from agents.spec import CompassSpec, Needs, SensorNeed
@@ -40,16 +39,6 @@ class HeadingMsg(Message):
     heading: float
 
 
-def wrap(a: float) -> float:
-    """a wrapped to (-pi, pi] (Python's float % has numpy's sign rule: the same bits as np.mod)."""
-    return math.pi - (math.pi - a) % (2.0 * math.pi)
-
-
-def wrap_array(a: np.ndarray) -> np.ndarray:
-    """:func:`wrap` of every element, the same bits."""
-    return math.pi - np.mod(math.pi - a, 2.0 * math.pi)
-
-
 class HeadingConsensus(Behaviour):
     """Align headings with one-hop neighbours by exchanging compass headings (baseline)."""
 
@@ -57,9 +46,9 @@ class HeadingConsensus(Behaviour):
     messages = (HeadingMsg,)
 
     class Params(msgspec.Struct, forbid_unknown_fields=True):
-        K: Annotated[float, msgspec.Meta(gt=0)] = 0.5
+        K: Pos = 0.5
         v: float = 0.2
-        w_max: Annotated[float, msgspec.Meta(gt=0)] = 2.0
+        w_max: Pos = 2.0
 
     @classmethod
     def needs(cls, p: Params) -> Needs:
@@ -87,7 +76,7 @@ class HeadingConsensus(Behaviour):
         theta = obs["compass"].heading
         msgs = inbox.of(HeadingMsg)
         r = msgs.receiver
-        total = np.bincount(r, weights=wrap_array(msgs["heading"] - theta[r]), minlength=n)
+        total = np.bincount(r, weights=wrap(msgs["heading"] - theta[r]), minlength=n)
         w = np.minimum(np.maximum(p.K * total, -p.w_max), p.w_max)
         action = np.empty((n, 2))
         action[:, 0] = p.v

@@ -46,7 +46,6 @@ from pettingzoo import ParallelEnv
 
 from swarm import config
 from swarm.env.observation import goal_image
-from swarm.registry import behaviour
 
 
 def _override_list(overrides: dict[str, Any]) -> list[str]:

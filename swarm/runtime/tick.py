@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Protocol
 
-import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Decision

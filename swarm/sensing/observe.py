@@ -126,7 +126,6 @@ class Sensing:
 
     def views_at(self, world: World, group: int, T_world_body: np.ndarray, rng: np.random.Generator) -> list[dict[str, Any]]:
         """Readings the group's sensors would give at the poses ``T_world_body`` (goal images)."""
-        g = world.groups[group]
         out: list[dict[str, Any]] = [{} for _ in range(len(T_world_body))]
         idx = np.full(len(T_world_body), -1)
         for name, sensor in self.sensors[group].items():

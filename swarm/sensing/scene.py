@@ -20,7 +20,7 @@ contrasting backgrounds (a sweep of 200 random views of a 16 m lab found a "targ
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import msgspec
 import numpy as np

@@ -24,7 +24,8 @@ from typing import Annotated, Any, ClassVar, Literal
 import msgspec
 import numpy as np
 
-from agents.observations import BearingReading, CameraReading, CompassReading, ImuReading, OdometryReading, StereoReading
+from agents.geometry import NonNeg, Pos, PosInt
+from agents.observations import BearingReading, CameraReading, ImuReading, OdometryReading
 from agents.spec import (BearingSpec, CameraSpec, CompassSpec, ImuSpec, OdometrySpec, SensorSpec, StereoSpec, fov)
 from agents.batch import BearingColumns, CameraColumns
 from swarm.sensing.images import INLINE, Images
@@ -33,9 +34,6 @@ from swarm.sensing.stacks import (BearingStack, CameraStack, CompassStack, Pairs
                                   row_pointers)
 from swarm.world.so3 import rpy_to_R, wrap
 
-Positive = Annotated[float, msgspec.Meta(gt=0)]
-NonNeg = Annotated[float, msgspec.Meta(ge=0)]
-PosInt = Annotated[int, msgspec.Meta(gt=0)]
 
 SENSORS: dict[str, type["Sensor"]] = {}
 
@@ -113,8 +111,8 @@ def _stacks_natively(cls: type) -> bool:
 
 class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     kind: str = "pinhole"
-    fx: Positive = 500.0
-    fy: Positive = 500.0
+    fx: Pos = 500.0
+    fy: Pos = 500.0
     skew: float = 0.0
     u0: float = 320.0
     v0: float = 240.0
@@ -124,15 +122,15 @@ class PinholeParams(msgspec.Struct, forbid_unknown_fields=True):
     noise_px: NonNeg = 0.0
     quantise: bool = False
     desc_noise: NonNeg = 0.0
-    z_near: Positive = 0.05
-    max_range: Positive = 1e9
+    z_near: Pos = 0.05
+    max_range: Pos = 1e9
     sees: Literal["landmarks", "robots"] = "landmarks"
     marker_height: float = 0.0
     render: bool = False
     render_every: PosInt = 1
     image_noise: NonNeg = 0.0
     blur: NonNeg = 0.0
-    rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
+    rate_hz: Pos | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     def K(self) -> np.ndarray:
         return intrinsics(self.fx, self.fy, self.u0, self.v0, self.skew)
@@ -248,7 +246,7 @@ class Pinhole(Sensor):
 
 class StereoParams(PinholeParams, forbid_unknown_fields=True):
     kind: str = "stereo"
-    baseline: Positive = 0.12
+    baseline: Pos = 0.12
 
 
 class Stereo(Sensor):
@@ -303,7 +301,7 @@ class Bearing(Sensor):
     class Params(msgspec.Struct, forbid_unknown_fields=True):
         kind: str = "bearing"
         noise: NonNeg = 0.0
-        max_range: Positive = 1e9
+        max_range: Pos = 1e9
         desc_noise: NonNeg = 0.0
         render: bool = False
         width: Annotated[int, msgspec.Meta(ge=64, le=8192)] = 1024
@@ -312,7 +310,7 @@ class Bearing(Sensor):
         render_every: PosInt = 1
         image_noise: NonNeg = 0.0
         blur: NonNeg = 0.0
-        rate_hz: Positive | None = None  # frames per second (None: one per tick); the steps between get the last frame
+        rate_hz: Pos | None = None  # frames per second (None: one per tick); the steps between get the last frame
 
     @classmethod
     def scenario_error(cls, params: dict[str, Any], world: Any) -> tuple[str, str] | None:

@@ -125,8 +125,6 @@ def test_the_geometry_module_imports_numpy_and_msgspec_only():
 # agents.geometry after their merge). Only these may define them; a new copy anywhere fails.
 STILL_TO_SWITCH = {
     "agents/servo/fov_homography.py": {"wrap"},  # atan2 form; geometry.wrap may differ by an ulp
-    "agents/multi/heading_consensus.py": {"wrap"},
-    "swarm/sensing/sensors.py": {"Positive", "NonNeg", "PosInt"},
     # not a copy: the checked entry of agents.vision (shape and finiteness), then agents.geometry's
     "agents/vision/camera_geometry.py": {"normalize_pixels"},
 }

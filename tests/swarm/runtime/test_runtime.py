@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,9 +17,10 @@ import faulty_behaviours  # noqa: F401 - registers test_faulty
 from swarm_factories import consensus_raw
 from swarm import config
 from swarm.runtime import AgentFailed, RunLog, Simulation, load_run
+from swarm.runtime.runlog import RunData
 
 
-def run_to(folder: Path, raw: dict, executor: str) -> "RunData":
+def run_to(folder: Path, raw: dict, executor: str) -> RunData:
     raw = json.loads(json.dumps(raw))
     raw["sim"]["executor"] = executor
     sc = config.validate(raw)

@@ -72,9 +72,7 @@ def test_a_view_does_not_change_the_trajectories_and_frames_are_throttled():
     plain = Simulation(config.validate(raw))
     plain.run()
     sim, v = make(raw)
-    t0 = time.perf_counter()
     sim.run()
-    dt = time.perf_counter() - t0
     for a, b in zip(plain.world.states, sim.world.states):
         np.testing.assert_array_equal(a, b)
     # no browser connected: nothing is drawn but the first and the last frame

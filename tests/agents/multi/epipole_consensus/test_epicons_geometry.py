@@ -219,7 +219,6 @@ def test_planar_model_gives_the_true_fundamental_matrix_in_pixels(pi, pj):
     """``model: planar``: the planar-motion F fitted in centred pixels and turned back to pixels
     (C2^-T Fc C1^-1) is the true F up to scale, for cameras at one height turning about the
     vertical, so its epipoles are the projected camera centres."""
-    from types import SimpleNamespace
 
     from agents.multi.epipole_consensus import EpipoleConsensus
 

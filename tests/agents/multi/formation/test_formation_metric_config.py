@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 
 from swarm import config
 from swarm.metrics.formation import formation_errors, rigid_align_2d
-from swarm.runtime.tick import Simulation
 
 
 @PROPERTY
