@@ -106,9 +106,7 @@ the project's, see "Step 2").
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
 
-import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
@@ -117,7 +115,7 @@ from agents.observations import Observation
 from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
 from agents.servo.matching import correspond, ImageMatcher
 from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
@@ -200,7 +198,9 @@ class EpipolarServo(Behaviour):
 
     name = "servo_epipolar"
 
-    class Params(msgspec.Struct, forbid_unknown_fields=True):
+    class Params(PinholeLawParams):
+        """The law's gains; matching, speed limits and start handling from PinholeLawParams."""
+
         tau: Pos = 20.0                 # duration of step 1 (s)
         tau_depth: Pos = 15.0           # duration of the desired trajectory of step 2 (s)
         lambda_c: NonNeg = 0.5
@@ -216,21 +216,8 @@ class EpipolarServo(Behaviour):
         sin_min: Pos = 0.05             # floor of |sin(arctan(e_21/ax))| in the depth gain
         k_w_depth: NonNeg = 0.5         # 1/s
         e_near: NonNeg = 3.0            # px
-        v_max: Pos = 0.5
-        w_max: Pos = 0.6
-        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
-        ransac_px: Pos = 1.5
-        features: Literal["desc", "image"] = "desc"
-        camera: str = "camera"
-        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
-        search: bool | None = None      # rotate until the target is in view (TargetSearch)
-        search_w: Pos = 0.5             # rad/s
-        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
-        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
-        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
-        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
         region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
-        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
+        region_frac: Fraction = 0.9     # of the half-width
 
         def __post_init__(self) -> None:
             apply_variant(self, VARIANTS)

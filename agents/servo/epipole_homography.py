@@ -61,9 +61,7 @@ and agents/servo/homography_law.py (their sign notes apply).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
 
-import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
@@ -72,7 +70,7 @@ from agents.observations import Observation
 from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
 from agents.servo.matching import correspond, ImageMatcher
 from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
@@ -101,7 +99,9 @@ class EpipoleHomographyServo(Behaviour):
 
     name = "servo_epipole_homography"
 
-    class Params(msgspec.Struct, forbid_unknown_fields=True):
+    class Params(PinholeLawParams):
+        """The law's gains; matching, speed limits and start handling from PinholeLawParams."""
+
         tau: Pos = 20.0
         tau_blend: Pos = 6.0
         tau_h: Pos = 20.0               # s: T2 of the homography trajectories (T1 = tau_h / 2), from tau
@@ -118,21 +118,8 @@ class EpipoleHomographyServo(Behaviour):
         k33: Pos = 1.0
         d_over_nz: float = -5.0
         plane_normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
-        v_max: Pos = 0.5
-        w_max: Pos = 0.6
-        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
-        ransac_px: Pos = 1.5
-        features: Literal["desc", "image"] = "desc"
-        camera: str = "camera"
-        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
-        search: bool | None = None      # rotate until the target is in view (TargetSearch)
-        search_w: Pos = 0.5             # rad/s
-        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
-        search_start: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.5    # first image: centroid within this of the half-width
-        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05  # while rotating
-        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
         region: bool | None = None      # say when the start's |e_32(0)| is beyond region_frac of the half-width
-        region_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.9   # of the half-width
+        region_frac: Fraction = 0.9     # of the half-width
 
         def __post_init__(self) -> None:
             apply_variant(self, VARIANTS)

@@ -44,7 +44,7 @@ scaled so the planned speed peaks at ``v_frac`` v_max), ``refine`` (3-parameter 
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 import msgspec
 import numpy as np
@@ -55,7 +55,7 @@ from agents.observations import Observation
 from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import apply_variant, ground_needs
+from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
 from agents.servo.matching import correspond, ImageMatcher
 from agents.servo.switching import ModeLog, TargetSearch
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
@@ -188,7 +188,9 @@ class HomographyServo(Behaviour):
 
     name = "servo_homography"
 
-    class Params(msgspec.Struct, forbid_unknown_fields=True):
+    class Params(PinholeLawParams):
+        """The law's gains; matching, speed limits and start handling from PinholeLawParams."""
+
         T1: Pos = 15.0
         T2: Pos = 30.0
         k13: Pos = 1.0
@@ -198,22 +200,12 @@ class HomographyServo(Behaviour):
         gt: float | None = None                  # None: chosen so that phi(T2) = 0
         replan: bool | None = None               # re-choose g_t from the measured heading until T1
         h33_min: Pos = 0.05
-        v_max: Pos = 0.5
-        w_max: Pos = 0.6
-        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
         ransac_px: Pos = 2.0
-        features: Literal["desc", "image"] = "desc"
-        camera: str = "camera"
-        variant: Literal["paper", "default"] = "default"   # presets: VARIANTS; a field given here overrides
-        search: bool | None = None               # rotate until the target is in view
         stretch: bool | None = None              # T1, T2 stretched so v stays within v_max
         v_frac: Annotated[float, msgspec.Meta(gt=0, le=1)] = 1.0   # of v_max, the planned peak speed (stretch; 0.6 timed out from 5-7 m in the 40 s scenario)
         refine: bool | None = None               # 3-parameter planar-motion fit of H
         heading_gain: Annotated[float, msgspec.Meta(gt=0, le=1)] | None = None  # phi filter weight (1: none)
-        search_w: Pos = 0.5                      # rad/s
-        search_matches: Annotated[int, msgspec.Meta(ge=4)] = 12
-        search_centre: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.05   # centroid within this of the half-width
-        restarts: Annotated[int, msgspec.Meta(ge=0)] = 3   # lost matches: search again and restart (with search)
+        search_start: Fraction = 0.05            # first image: the target centred, as while rotating
 
         def __post_init__(self) -> None:
             apply_variant(self, VARIANTS)
@@ -236,7 +228,7 @@ class HomographyServo(Behaviour):
         self.phi: float | None = None                                 # filtered heading (heading)
         self.w_last = 0.0
         self.t0 = 0.0                                                 # the law's start (after the search)
-        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre) if p.search else None
+        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
         self.restarted = 0
         self.last_u = 0.0                                             # centroid of the goal's matches, last seen
         self.modes = ModeLog()
