@@ -25,18 +25,16 @@ Z* = d*/(n*^T m*) from the goal image and the plane (n*, d*) known in the goal c
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
-import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.geometry import Pos
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.geometry import normalize_pixels
 from agents.servo.matching import match_descriptors
-from agents.servo.six_dof import camera_twist_to_body, planar_pose, scale_twist
+from agents.servo.six_dof import PlanarTargetParams, camera_twist_to_body, planar_pose, scale_twist
 from agents.servo.pbvs import GoalTarget, target_needs
 from comms.messages import Message
 
@@ -62,15 +60,8 @@ class IBVS(Behaviour):
 
     name = "ibvs"
 
-    class Params(msgspec.Struct, forbid_unknown_fields=True):
-        lam: Pos = 0.5
+    class Params(PlanarTargetParams):
         depth: Literal["desired", "current", "mean"] = "current"
-        goal_depth: Pos = 1.0
-        goal_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
-        v_max: Pos = 0.5
-        w_max: Pos = 0.5
-        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
-        camera: str = "camera"
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

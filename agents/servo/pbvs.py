@@ -23,17 +23,14 @@ speed limits (which keeps the direction, hence V decreasing).
 
 from __future__ import annotations
 
-from typing import Annotated
 
-import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.geometry import Pos
 from agents.observations import Observation
 from agents.geometry import normalize_pixels
 from agents.servo.matching import match_descriptors
-from agents.servo.six_dof import camera_twist_to_body, lift_to_plane, planar_pose, rotation_log, scale_twist
+from agents.servo.six_dof import PlanarTargetParams, camera_twist_to_body, lift_to_plane, planar_pose, rotation_log, scale_twist
 from agents.spec import CameraSpec, GoalNeed, Needs, SensorNeed
 from comms.messages import Message
 
@@ -67,14 +64,8 @@ class PBVS(Behaviour):
 
     name = "pbvs"
 
-    class Params(msgspec.Struct, forbid_unknown_fields=True):
-        lam: Pos = 0.5
-        goal_depth: Pos = 1.0  # d*: distance from the goal camera to the target plane (m)
-        goal_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)  # n* in the goal camera frame
-        v_max: Pos = 0.5
-        w_max: Pos = 0.5
-        ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
-        camera: str = "camera"
+    class Params(PlanarTargetParams):
+        """lambda, the goal plane, limits, matcher and camera: PlanarTargetParams."""
 
     @classmethod
     def needs(cls, p: Params) -> Needs:

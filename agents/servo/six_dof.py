@@ -4,7 +4,26 @@ camera frame, section 2.3 for the plane)."""
 
 from __future__ import annotations
 
+from typing import Annotated
+
+import msgspec
 import numpy as np
+
+from agents.geometry import Pos
+
+
+class PlanarTargetParams(msgspec.Struct, forbid_unknown_fields=True):
+    """The fields IBVS and PBVS share: the gain lambda, the goal view's plane (``goal_depth`` d*:
+    distance from the goal camera to the target plane in m; ``goal_normal`` n* in the goal camera
+    frame), the twist limits, the matcher's ratio and the camera."""
+
+    lam: Pos = 0.5
+    goal_depth: Pos = 1.0
+    goal_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    v_max: Pos = 0.5
+    w_max: Pos = 0.5
+    ratio: Annotated[float, msgspec.Meta(gt=0, le=1)] = 0.8
+    camera: str = "camera"
 
 
 def lift_to_plane(m: np.ndarray, n: np.ndarray, d: float) -> np.ndarray:
