@@ -1,7 +1,9 @@
 """1D trifocal tensor law: the bearing frame conversion, the derivative table and M against finite
-differences, the identities used, phi1 from the start move, continuity near the goal, the panorama
-column -> bearing conversion, SIFT triplets of rendered panoramas against the scene's geometry, and
-closed-loop convergence (bearings, noisy bearings, rendered panoramas)."""
+differences, the identities used, phi1 from the start move, continuity near the goal, the tensor
+and heading trackers along a synthetic approach with known poses, the phase table against the
+law's switching rule, the panorama column -> bearing conversion, SIFT triplets of rendered
+panoramas against the scene's geometry, and closed loops (bearings, noisy bearings, rendered
+panoramas, a lost tensor)."""
 
 from __future__ import annotations
 
@@ -10,9 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents.observations import BearingReading
 from agents.servo._ground import deck_bearings, deck_pose
-from agents.servo.trifocal_law import (estimate_with_prior, normalise_tensor, orientation_error, orientation_tracked,
-                                       phi1_from_start, tt_matrix, tt_outputs)
+from agents.servo.modes import MODES
+from agents.servo.trifocal_law import Tick, TrifocalServo, phi1_from_start, tt_matrix, tt_outputs
+from agents.servo.trifocal_tracking import (HeadingTracker, TensorTracker, TripletSource, consistency, estimate_with_prior,
+                                            normalise_tensor, orientation_error, orientation_tracked)
 from agents.vision.trifocal1d import (bearing_vectors_from_angles, bearings_from_world, estimate_trifocal1d_linear,
                                       trifocal1d_from_world)
 from servo_run import run_servo
@@ -119,10 +124,9 @@ def test_both_executors_give_identical_trajectories():
 @pytest.mark.slow
 @pytest.mark.parametrize("key,seed", [("A", 0), ("C_large_lateral", 1), ("C_large_lateral", 5), ("E_near_axis", 0)])
 def test_converges_with_half_pixel_bearing_noise_to_the_stated_bound(key, seed):
-    # 0.5 px of a 1024 px panorama = 0.0031 rad. Measured at A 1.2-3.9 cm, <0.1 deg (seeds 0-5);
-    # from C seeds 1 and 5 ended 44 and 53 cm away (the tensor frozen by rejections near the
-    # goal, then an orientation error flipped by pi) before estimate_with_prior and
-    # orientation_tracked; now 4.3 and 1.2 cm, < 0.7 deg.
+    # 0.5 px of a 1024 px panorama = 0.0031 rad. C seeds 1 and 5 are starts where the plain
+    # estimate and the slide's orientation error fail near the goal (the tensor frozen by
+    # rejections, then phi2 flipped by pi): estimate_with_prior and orientation_tracked hold them.
     r = run_servo("servo_trifocal", POSES[key], steps=420,
                   overrides=("agents[0].sensors.bearing.noise=0.0031", f"seed={seed}"))
     assert r.pos_err < 0.06 and r.head_err < 1.0, (r.pos_err, r.head_err)
@@ -182,6 +186,170 @@ def test_orientation_tracked_ignores_the_undetermined_part_at_the_goal(phi2, a):
         assert orientation_tracked(T, ref) == pytest.approx(np.arctan2(np.sin(phi2), np.cos(phi2)), abs=1e-9)
     T_slide = trifocal1d_from_world((-4, 1.5, -0.2), (0, 0, phi2), (0, 0, 0))
     assert orientation_tracked(-3.0 * T_slide, phi2 + 0.5) == pytest.approx(orientation_error(T_slide), abs=1e-9)
+
+
+# --- the trackers alone, along a synthetic approach with known poses -----------------------
+
+P1, GOAL = (-4.0, 1.5, -0.2), (0.0, 0.0, 0.0)
+NEAR_GOAL = np.array([0.01, 0.005, 0.15])   # 1 cm from the goal, turned by 0.15 rad
+APPROACH = [np.asarray(P1) + (NEAR_GOAL - P1) * min(s / 60, 1.0) for s in range(100)]   # 60 ticks, then 40 at the goal
+
+
+def _reading(pose, L: np.ndarray, rng: np.random.Generator, noise: float = 0.0) -> BearingReading:
+    """A bearing sensor's reading at a framework pose: the landmarks' angles counter-clockwise from
+    the heading (plus noise), one-hot descriptors, in a shuffled order."""
+    x, y, th = pose
+    dx, dy = L[:, 0] - x, L[:, 1] - y
+    beta = np.arctan2(-np.sin(th) * dx + np.cos(th) * dy, np.cos(th) * dx + np.sin(th) * dy) + rng.normal(0, noise, len(L))
+    order = rng.permutation(len(L))
+    return BearingReading(bearings=beta[order], desc=np.eye(len(L), dtype=np.float32)[order])
+
+
+def _tracker(L, rng, noise, **kw):
+    source = TripletSource(_reading(GOAL, L, rng, noise))
+    source.set_initial(_reading(P1, L, rng, noise))
+    return TensorTracker(source, **{"normalise": "norm", "prior": 20.0, "min_consistency": 0.9, **kw})
+
+
+def _true_tensors():
+    """The true tensors along APPROACH, normalised by the norm with the sign kept by continuity
+    from T121 > 0 (what the tracker must return)."""
+    out, ref = [], None
+    for p in APPROACH:
+        ref = normalise_tensor(trifocal1d_from_world(P1, p, GOAL), "norm", ref)
+        out.append(ref)
+    return out
+
+
+def test_tensor_tracker_is_the_true_tensor_along_a_noise_free_approach():
+    L = _wall_points(40, 0)
+    rng = np.random.default_rng(0)
+    tracker = _tracker(L, rng, 0.0)
+    for s, (p, T_true) in enumerate(zip(APPROACH, _true_tensors())):
+        if s < 5:
+            continue    # C2 ~ C1: the law's start move
+        T = tracker.update(_reading(p, L, rng))
+        if s == 5:
+            assert T[0, 1, 0] > 0   # the first tensor's sign: T121 = -y1 > 0 (behind the target)
+        np.testing.assert_allclose(T, T_true, atol=1e-6)
+    assert tracker.rejected == 0
+    # exactly at C2 = C3 the triplets leave a 2D null space: no tensor (the law's lost phase)
+    with pytest.raises(ValueError, match="degenerate"):
+        tracker.update(_reading((0.0, 0.0, 0.15), L, rng))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_tensor_and_heading_trackers_with_half_pixel_noise_at_the_goal(seed):
+    """0.0031 rad of bearing noise. On the way the tracked tensor is the true one (sign included);
+    at the goal, where the plain estimate wanders in the near-null space (its slide orientation
+    error flipped by pi for most seeds), the tracked outputs xi and the tracked phi2 hold."""
+    L = _wall_points(40, 0)
+    rng = np.random.default_rng(seed)
+    tracker, heading = _tracker(L, rng, 0.0031), HeadingTracker()
+    for s, (p, T_true) in enumerate(zip(APPROACH, _true_tensors())):
+        if s < 5:
+            continue
+        T = tracker.update(_reading(p, L, rng, 0.0031))
+        if s <= 50:   # measured <= 0.17
+            assert np.linalg.norm(T - T_true) < 0.3, s
+        if s >= 60:   # measured xi <= 0.005, phi2 <= 0.004 rad
+            np.testing.assert_allclose(tt_outputs(T), tt_outputs(T_true), atol=0.01)
+            assert heading.update(T, 0.0) == pytest.approx(NEAR_GOAL[2], abs=0.01), s
+
+
+def test_tensor_tracker_rejects_inconsistent_estimates_at_most_max_rejected_in_a_row():
+    L = _wall_points(40, 0)
+    rng = np.random.default_rng(3)
+    tracker = _tracker(L, rng, 0.0, max_rejected=2, prior=0.0)   # the rejection alone
+    p = (-2.0, 1.0, -0.3)
+    T_good = tracker.update(_reading(p, L, rng))
+    wrong = _reading(p, L, rng)
+    wrong = BearingReading(bearings=wrong.bearings, desc=np.roll(wrong.desc, 5, axis=0))   # every match wrong
+    assert consistency(normalise_tensor(estimate_trifocal1d_linear(*tracker.source(wrong)), "norm"), T_good) < 0.9
+    assert tracker.update(wrong) is T_good and tracker.update(wrong) is T_good and tracker.rejected == 2
+    T3 = tracker.update(wrong)          # the third in a row: the kept tensor is stale, the data win
+    assert consistency(T3, T_good) < 0.9 and tracker.rejected == 2
+
+
+def test_tensor_tracker_holds_its_tensor_on_a_tick_without_triplets():
+    """A source without triplets this tick (a panorama every render_every ticks) holds the tensor;
+    before the first tensor that is no tensor."""
+    L = _wall_points(40, 0)
+    rng = np.random.default_rng(4)
+    real = TripletSource(_reading(GOAL, L, rng))
+    real.set_initial(_reading(P1, L, rng))
+    ticks = iter([None, real(_reading((-2.0, 1.0, -0.3), L, rng)), None])
+    tracker = TensorTracker(lambda current: next(ticks), normalise="norm", prior=20.0, min_consistency=0.9)
+    with pytest.raises(ValueError, match="no panorama yet"):
+        tracker.update(None)
+    T = tracker.update(None)
+    np.testing.assert_allclose(tracker.update(None), T, atol=1e-15)
+
+
+def test_heading_tracker_follows_phi2_through_pi_whatever_the_undetermined_part():
+    """At the goal every a' (x) B(phi2) fits the triplets; a' drifts through a'_1 = 0 and changes
+    sign, phi2 turns through pi by the commanded w dt: the tracker stays on phi2."""
+    rng = np.random.default_rng(5)
+    heading, phi2, w, dt = HeadingTracker(), 2.6, 0.4, 0.1
+    for s in range(40):
+        a = np.array([1.0, 0.3]) if s == 0 else rng.normal(size=2) * (0.0 if s == 7 else 1.0, 1.0)
+        B = np.array([[np.sin(phi2), -np.cos(phi2)], [np.cos(phi2), np.sin(phi2)]])
+        got = heading.update(np.einsum("i,jk->ijk", a, B), w * dt)
+        assert np.angle(np.exp(1j * (got - phi2))) == pytest.approx(0.0, abs=1e-9), s
+        phi2 += w * dt
+
+
+# --- the phase table -------------------------------------------------------------------------
+
+
+def _rule(prev: str, tensor: bool, tr: float, det: float, p) -> str:
+    """The law's switching rule in words (module docstring): no tensor: start before the first,
+    lost after; the position step until tau (decoupling while |det M| >= T_h, scaled by
+    T_h_release coming from bounded), then orientation."""
+    if not tensor:
+        return "start" if prev == "start" else "lost"
+    if tr >= p.tau:
+        return "orientation"
+    threshold = p.T_h * (p.T_h_release if prev == "bounded" else 1.0)
+    return "decoupling" if abs(det) >= threshold else "bounded"
+
+
+@pytest.mark.parametrize("variant", ["paper", "default"])
+def test_phase_table_is_the_switching_rule(variant):
+    """Every phase x tensor or none x tr before, at and after tau x |det M| on either side of T_h and
+    of T_h_release T_h (and undefined)."""
+    law = TrifocalServo()
+    law.params = p = TrifocalServo.Params(variant=variant)
+    dets = [s * f * p.T_h for f in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5) for s in (1, -1)] + [float("nan")]
+    for prev in TrifocalServo.PHASES:
+        for tensor in (False, True):
+            for tr in (0.0, 0.5 * p.tau, p.tau, 2 * p.tau):
+                if (prev == "start" and tr > 0) or (prev == "orientation" and tr < p.tau):
+                    continue   # not reachable: the first tensor has tr = 0; orientation starts at tau
+                for det in dets:
+                    k = Tick(t=tr, info={}, T=np.ones((2, 2, 2)) if tensor else None, tr=tr, det=det)
+                    assert law.next_phase(prev, k) == _rule(prev, tensor, tr, det, p), (prev, tensor, tr, det)
+
+
+def test_phase_table_is_the_docstring_table():
+    import agents.servo.trifocal_law as mod
+
+    for name, phase in TrifocalServo.PHASES.items():
+        assert name in MODES and name in mod.__doc__
+        for ex in phase.exits:
+            assert ex.to in TrifocalServo.PHASES and f"{ex.when} -> {ex.to}" in mod.__doc__, (name, ex.when)
+
+
+def test_a_lost_tensor_stops_the_robot():
+    """From (3.5, 3.5, 45 deg), in front of the target, with landmarks seen within 8.5 m only, the
+    triplets degenerate on the way: the robot stops where it is (v = w = 0, no tensor logged)."""
+    r = run_servo("servo_trifocal", [3.5355, 3.5355, 0.7854], steps=120,
+                  overrides=("agents[0].sensors.bearing.max_range=8.5",))
+    assert r.modes[:2] == ["start", "decoupling"] and r.modes[-1] == "lost"
+    lost = [i for i, info in enumerate(r.infos) if info["mode"] == MODES["lost"]]
+    assert len(lost) > 20 and all(r.infos[i]["v"] == 0.0 == r.infos[i]["w"] for i in lost)
+    assert all(np.isnan(r.infos[i]["T121"]) for i in lost)
+    np.testing.assert_array_equal(r.states[lost[0]:], np.broadcast_to(r.states[lost[0]], r.states[lost[0]:].shape))
 
 
 # --- rendered panoramas ------------------------------------------------------------------
