@@ -45,9 +45,10 @@ def composed_raw(n: int = 4, steps: int = 40, **sim) -> dict:
 
 
 # The scenarios whose every test costs several seconds on 2 cores (rendered images, long stereo
-# runs): in tests parametrized over scenarios they go to the slow tier (`-m "not slow"` skips them).
+# runs, ten thousand robots): in tests parametrized over scenarios they go to the slow tier
+# (`-m "not slow"` skips them).
 HEAVY_SCENARIOS = frozenset({"data_association_images", "epipole_consensus", "mission", "stereo_follow_circle",
-                             "stereo_follow_sine", "visual_memory_nav_omni"})
+                             "stereo_follow_sine", "swarm_10k", "visual_memory_nav_omni"})
 
 
 def by_weight(names):

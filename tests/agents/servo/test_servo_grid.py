@@ -40,6 +40,7 @@ def test_start_region_names_distance_bearing_heading():
     assert start_region(law, (-3.0, 0.0, np.pi / 2)) == "r=3.0 m, bearing +0, heading +90 deg"
 
 
+@pytest.mark.slow  # closed loops from several starts
 def test_homography_reaches_the_goal_from_starts_that_do_not_see_the_target():
     """3 m behind the goal at -27 ... 27 deg, headings 150, 135, -150, 105 deg (the target behind
     or beside the camera): the search turns to it, the law converges (4 of 4; before the search
@@ -57,6 +58,7 @@ def test_homography_paper_variant_does_not_search():
     assert not out[0].ok and "lost" in out[0].said
 
 
+@pytest.mark.slow  # closed loops from several starts
 def test_epipolar_from_close_starts():
     """1 m behind the goal, -27 ... 27 deg, headings -30, -165, 15, -135 deg: FM 4 of 4 (two of
     them face away from the target: the search turns first)."""
@@ -86,6 +88,7 @@ def test_fov_three_step_hands_over_outside_the_straight_line_region():
     assert out.fov_lost == 0
 
 
+@pytest.mark.slow  # closed loops from several starts
 def test_fov_five_step_from_the_grid():
     """3 m behind the goal, -27 ... 27 deg: 4 of 4 (the 5-step hands the starts near the axis to
     the 3-step, approaches along the line of sight where its spirals do not meet)."""

@@ -157,7 +157,7 @@ def test_a_scenario_that_cannot_be_an_env_says_so():
         E.parallel_env("map_merging")
 
 
-@pytest.mark.parametrize("name", env_scenarios())
+@pytest.mark.parametrize("name", by_weight(env_scenarios()))
 def test_module_docstring_documents_each_scenarios_observation_table(name):
     from swarm.env.observation import scenario_tables
 

@@ -9,7 +9,10 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
 
+
+@pytest.mark.slow  # two runs on the processes executor
 def test_a_camera_process_decodes_the_robots_broadcasts_after_another_run_started_the_template():
     code = textwrap.dedent('''
         from swarm import config
