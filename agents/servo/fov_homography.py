@@ -22,9 +22,9 @@ Three steps (slide "three sequential steps"), f = h11^2 + h13^2/ax^2 - 1:
     1: v = 0,                     w = -k_w f         until f = 0               (point at the goal)
     2: v = -k_v (h11 - h33),      w = -k_w f         until |h11 - h33| < eps_v (drive to it)
     3: v = 0,                     w = -k_w h13       until |h13| < eps_13      (face the goal)
-With a = x cos phi + z sin phi and b = -x sin phi + z cos phi (the goal's coordinates along the
-current camera's right and forward axes) and a target plane parallel to the goal image
-(n = (0, 0, nz)), the entries give e_a = h13/ax + ax h31 = a nz/d and
+With a = x cos phi + z sin phi and b = -x sin phi + z cos phi (the robot's position along the
+current camera's right and forward axes: the goal is at (-a, -b) in them) and a target plane
+parallel to the goal image (n = (0, 0, nz)), the entries give e_a = h13/ax + ax h31 = a nz/d and
 
     f = e_a (e_a + 2 sin phi) = e_a (h13/ax - ax h31),
 
@@ -100,8 +100,9 @@ printed signs of the 5-step's v2, v4 (for nz/d > 0) are kept as ``sn`` in both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Annotated, Literal
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Annotated, ClassVar, Literal
 
 import msgspec
 import numpy as np
@@ -196,6 +197,27 @@ def plan_five_step(p0: np.ndarray, O: np.ndarray, beta: float) -> FivePlan:
     rI = float(r0 * np.exp(s * k * (aI - a0)))
     I = O + rI * np.array([np.cos(aI), np.sin(aI)])
     return FivePlan(O=O, beta=float(beta), side1=-s, alpha0=a0, alpha_I=float(aI), alpha_G=aG, r_I=rI, I=I)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a switched law (a table maps the info "step" to it): its name, its control law,
+    its exit guard and, optionally, the sub-goals only its law needs and a line said on entering it.
+
+    ``leave(behaviour, tick) -> next phase or None`` computes the sub-goals it tests into the
+    tick; ``aim(behaviour, tick)`` those only the law needs; ``law(behaviour, tick) -> (v, w)``;
+    ``entered(behaviour, tick) -> str``."""
+
+    name: str
+    law: Callable[..., tuple[float, float]]
+    leave: Callable[..., int | None]
+    aim: Callable[..., None] | None = None
+    entered: Callable[..., str] | None = None
+
+
+def _final(behaviour: object, tick: object) -> int | None:
+    """The guard of a final phase: never left."""
+    return None
 
 
 class _FovBase(Behaviour):
@@ -320,6 +342,20 @@ class _FovBase(Behaviour):
                 return Decision(action=d.action, info=d.info, outbox=d.outbox, events=[ev, *d.events])
         return self.law(obs, H)
 
+    # -- the phases (each law's ``PHASES``) -------------------------------------------------
+    PHASES: ClassVar[dict[int, Phase]] = {}
+
+    def _advance(self, tick: _Tick3 | _Tick5) -> list[int]:
+        """The phases entered this tick: the current phase's guard is tested and, while it fires,
+        the next phase's (a tick may cross several); their ``entered`` lines go to the tick's events."""
+        entered = []
+        while (nxt := self.PHASES[self.step_no].leave(self, tick)) is not None:
+            self.step_no = nxt
+            entered.append(nxt)
+            if (say := self.PHASES[nxt].entered) is not None:
+                tick.events.append(say(self, tick))
+        return entered
+
     # -- measurement ----------------------------------------------------------------------
     def homography(self, obs: Observation) -> np.ndarray | None:
         """H from the goal image to the current one; also keeps the matched target pixels in
@@ -344,40 +380,143 @@ class _FovBase(Behaviour):
         return {"h11": float(H[0, 0]), "h13": float(H[0, 2]), "h31": float(H[2, 0]), "h33": float(H[2, 2]), "uv": self.uv}
 
 
+@dataclass
+class _Tick3:
+    """What one tick of the 3-step law measures (its phases read it)."""
+
+    t: float
+    h11: float
+    h13: float
+    h33: float
+    f: float       # h11^2 + h13^2/ax^2 - 1, the slide's
+    e_a: float     # h13/ax + ax h31 = a nz/d, the factor of f driven by the damped law
+    de: float      # h33 - h11 = d e_a / d phi
+    w12: float     # steps 1-2: the slide's -k_w f or the damped -k_w e_a de / (de^2 + mu^2)
+    events: list[str] = field(default_factory=list)
+
+
 class FovHomography3(_FovBase):
-    """Homography control with FoV constraints, three steps: rotate, straight line, rotate (000)."""
+    """Homography control with FoV constraints, three steps: rotate, straight line, rotate (000).
+
+    Phases (``PHASES``; 000_591438af36df7527.txt, "Switched control: three sequential steps"; the
+    quantities f, e_a and the sign conventions in the module docstring):
+
+    1. point at the goal: v = 0, w = w12 (``w12``: the slide's -k_w f, or the damped e_a law).
+       Left for 2 when |f| < eps_a (``paper``) or |e_a| < eps_a (``default``).
+    2. straight line: v = -k_v (h11 - h33), w = w12 (0 on the last stretch, |h33 - h11| <
+       ``freeze``). Left for 3 when |h11 - h33| < eps_v.
+    3. final rotation: v = 0, w = -k_w h13 / ax (0 within eps_13 px). Final.
+
+    A tick tests the guards from the current phase as long as they fire (``_advance``: 1 -> 2 -> 3
+    in one tick is possible), says "step k (name)" for each phase entered, then runs the law of
+    the phase it ends in."""
 
     name = "servo_fov_3step"
 
     def law(self, obs: Observation, H: np.ndarray) -> Decision:
+        t = self._measure(obs, H)
+        for k in self._advance(t):
+            t.events.append(f"servo_fov_3step: step {k} ({self.PHASES[k].name}) at t={t.t:.2f}")
+        v, w = self.PHASES[self.step_no].law(self, t)
+        info = {**self._entries(H), "f": float(t.f), "e_a": float(t.e_a), "step": self.step_no}
+        return Decision(action=self._saturate(v, w), info=info, events=t.events)
+
+    def _measure(self, obs: Observation, H: np.ndarray) -> _Tick3:
         p = self.params
         h11, h13, h31, h33 = H[0, 0], H[0, 2], H[2, 0], H[2, 2]
         f = h11**2 + h13**2 / self.ax**2 - 1.0
         e_a = h13 / self.ax + self.ax * h31
         de = h33 - h11  # d e_a / d phi
         gain = de / (de**2 + p.mu**2)
-        events = []
-        if self.step_no == 1 and abs(f if p.w12 == "slide" else e_a) < p.eps_a:   # the slide: until f = 0
-            self.step_no, events = 2, [f"servo_fov_3step: step 2 (straight line) at t={obs.t:.2f}"]
-        if self.step_no == 2 and abs(h11 - h33) < p.eps_v:
-            self.step_no, events = 3, events + [f"servo_fov_3step: step 3 (final rotation) at t={obs.t:.2f}"]
         w12 = -p.k_w * f if p.w12 == "slide" else -p.k_w * gain * e_a
-        if self.step_no == 1:
-            v, w = 0.0, w12
-        elif self.step_no == 2:
-            v, w = -p.k_v * (h11 - h33), w12
-            if abs(de) < p.freeze:  # the last stretch, b < freeze d / |nz|: straight on, no steering
-                w = 0.0
-        else:
-            v, w = 0.0, -p.k_w * h13 / self.ax
-            if abs(h13) < p.eps_13:
-                v, w = 0.0, 0.0
-        info = {**self._entries(H), "f": float(f), "e_a": float(e_a), "step": self.step_no}
-        return Decision(action=self._saturate(v, w), info=info, events=events)
+        return _Tick3(t=obs.t, h11=h11, h13=h13, h33=h33, f=f, e_a=e_a, de=de, w12=w12)
+
+    # -- phase 1: point at the goal --------------------------------------------------------
+    def _law_point(self, t: _Tick3) -> tuple[float, float]:
+        return 0.0, t.w12
+
+    def _leave_point(self, t: _Tick3) -> int | None:
+        """To 2 once the goal is on the optical axis line: the slide's f = 0, or e_a = 0."""
+        return 2 if abs(t.f if self.params.w12 == "slide" else t.e_a) < self.params.eps_a else None
+
+    # -- phase 2: the straight line ----------------------------------------------------------
+    def _law_line(self, t: _Tick3) -> tuple[float, float]:
+        v, w = -self.params.k_v * (t.h11 - t.h33), t.w12
+        if abs(t.de) < self.params.freeze:  # the last stretch, b < freeze d / |nz|: straight on, no steering
+            w = 0.0
+        return v, w
+
+    def _leave_line(self, t: _Tick3) -> int | None:
+        """To 3 at the goal's position: h11 = h33 (b = 0)."""
+        return 3 if abs(t.h11 - t.h33) < self.params.eps_v else None
+
+    # -- phase 3: the final rotation ---------------------------------------------------------
+    def _law_face(self, t: _Tick3) -> tuple[float, float]:
+        if abs(t.h13) < self.params.eps_13:
+            return 0.0, 0.0
+        return 0.0, -self.params.k_w * t.h13 / self.ax
+
+    PHASES: ClassVar[dict[int, Phase]] = {
+        1: Phase("point at the goal", _law_point, _leave_point),
+        2: Phase("straight line", _law_line, _leave_line),
+        3: Phase("final rotation", _law_face, _final),
+    }
+
+
+@dataclass
+class _Tick5:
+    """What one tick of the 5-step law measures and derives; the phases read it and fill in the
+    sub-goals (NaN where this tick did not compute them, as logged in "h13_goal", "h33_goal")."""
+
+    t: float
+    H: np.ndarray
+    h11: float
+    h13: float
+    h33: float
+    x: float       # decomposed pose in the goal frame, units of d
+    z: float
+    phi: float
+    xz: np.ndarray
+    no_plan: str = ""           # why this tick's re-planning failed (step 1)
+    alpha: float = np.nan       # polar angle of the robot about O, wrapped near alpha_G
+    b1: float = np.nan          # bearing of O on the first T-curve (side1 beta)
+    b2: float = np.nan          # on the second (-side1 beta)
+    goal13: float = np.nan
+    goal33: float = np.nan
+    events: list[str] = field(default_factory=list)
 
 
 class FovHomography5(_FovBase):
-    """Homography control with FoV constraints, five steps with T-curves G1 ... G5 (000)."""
+    """Homography control with FoV constraints, five steps with T-curves G1 ... G5 (000).
+
+    Phases (``PHASES``; 000_591438af36df7527.txt, "Switched control: five sequential steps", the
+    subgoals G1 ... G5 and "Subgoals" formula; Lopez-Nicolas et al. 2010 for the T-curves; signs,
+    sn and the plan in the module docstring). G(p, b) are the entries of H at position p with
+    the heading that shows O at bearing b (``subgoal_entries``, ``t_curve_heading``):
+
+    0. approach (``approach``, default variant): step 1 while there is no plan (the spirals from
+       the mean start do not meet): along the line of sight to O, info step 0. Left for 1 as soon
+       as the re-planned start has a plan (in the same tick). With ``approach`` off (``paper``):
+       stands still and says why.
+    1. G1, rotate onto the first T-curve: v = 0, w = -k_w (h13 - h13^G1) / ax, h13^G1 from
+       G(p, b1). The plan is re-estimated every tick from the mean of the start estimates. Left
+       for 2 when |h13 - h13^G1| < eps_rot.
+    2. G2, forward along it (the plan frozen, said on entering: beta, I): v = k_v sn (h33 -
+       h33^G2), w = LOS rate - k_w (h13 - h13^G2) / ax, h33^G2 from G(I, b1), h13^G2 from
+       G(p, b1 (1 - correction)). Left for 3 when the deviation
+       from the second T-curve changes sign (its sign latched at the first test) or
+       |h33 - h33^G2| < eps_v.
+    3. G3, rotate onto the second T-curve: v = 0, w = -k_w (h13 - h13^G3) / ax, h13^G3 from
+       G(p, b2). Left for 4 when |h13 - h13^G3| < eps_rot.
+    4. G4, backward along it into the goal: v = k_v sn (h33 - h11), w = LOS rate - k_w (h13 -
+       h13^G4) / ax, h13^G4 from G(p, b2 (1 + correction)). Left for 5 when |h11 - h33| < eps_v.
+    5. G5, rotate to the goal: v = 0, w = -k_w h13 / ax (0 within eps_13 px). Final.
+
+    A tick re-plans (step 1), computes the current phase's ``aim`` (the sub-goal only its law
+    needs: the corrected bearing of 2 and 4), tests the guards from it as long as they fire
+    (``_advance``: a tick may cross several phases, e.g. 3 -> 4 -> 5) and, if it switched, says
+    "step k" and computes the new phase's aim; then the law of the phase it ends in. The info
+    logs the sub-goals last computed (NaN: none this tick; on leaving 4, h13^G4)."""
 
     name = "servo_fov_5step"
 
@@ -450,92 +589,149 @@ class FovHomography5(_FovBase):
             ln_ref = np.log(np.hypot(*pl.O)) - s * k * (alpha - pl.alpha_G)
         return float(np.log(np.hypot(*(xz - pl.O))) - ln_ref)
 
-    def _approach(self, xz: np.ndarray, phi: float, H: np.ndarray, why: str) -> Decision:
+    # -- the tick: measure, re-plan (step 1), the guards, the phase's sub-goals and law ------
+    def law(self, obs: Observation, H: np.ndarray) -> Decision:
+        t = self._measure(obs, H)
+        if self.step_no == 1:
+            self._estimate_start(t)
+            if self.PHASES[0].leave(self, t) is None:
+                return self._approach_decision(t)
+        self._locate(t)
+        self._aim(t)
+        if self._advance(t):
+            t.events.append(f"servo_fov_5step: step {self.step_no} at t={t.t:.2f}")
+            self._aim(t)
+        v, w = self.PHASES[self.step_no].law(self, t)
+        u = self._saturate(v, w)
+        self.prev_v = float(u[0])
+        info = {**self._entries(H), "step": self.step_no, "h13_goal": float(t.goal13), "h33_goal": float(t.goal33),
+                "x_d": t.x, "z_d": t.z, "phi": t.phi}
+        return Decision(action=u, info=info, events=t.events)
+
+    def _aim(self, t: _Tick5) -> None:
+        """The current phase's ``aim``, if it has one."""
+        if (aim := self.PHASES[self.step_no].aim) is not None:
+            aim(self, t)
+
+    def _measure(self, obs: Observation, H: np.ndarray) -> _Tick5:
+        """The entries, the decomposed pose (x/d, z/d, phi) and the scale estimate's update."""
+        x, z, phi = planar_motion_from_homography(H, self.n, 1.0, self.ax, self.ay)
+        xz = np.array([x, z])
+        self._update_scale(xz)
+        return _Tick5(t=obs.t, H=H, h11=H[0, 0], h13=H[0, 2], h33=H[2, 2], x=x, z=z, phi=phi, xz=xz)
+
+    def _estimate_start(self, t: _Tick5) -> None:
+        """Step 1: the position does not change while rotating, so the plan is made from the mean of
+        its estimates; a start without a plan keeps the previous plan (if any) and says why."""
+        self.p0_sum, self.p0_n = self.p0_sum + t.xz, self.p0_n + 1
+        try:
+            self.plan = self._plan(self.p0_sum / self.p0_n)
+        except ValueError as e:
+            t.no_plan = str(e)
+
+    def _locate(self, t: _Tick5) -> None:
+        """The robot's polar angle about O (wrapped near the goal's) and the two T-curve bearings."""
+        pl = self.plan
+        t.b1, t.b2 = pl.side1 * pl.beta, -pl.side1 * pl.beta
+        alpha = float(np.arctan2(t.z - pl.O[1], t.x - pl.O[0]))
+        t.alpha = pl.alpha_G + wrap(alpha - pl.alpha_G)
+
+    def _h13_at(self, t: _Tick5, bearing: float) -> float:
+        """h13 of G(p, bearing): the current position with the heading that shows O at ``bearing``."""
+        _, h13, _ = subgoal_entries(t.xz, t_curve_heading(t.xz, self.plan.O, bearing), self.n, self.ax, self.ay)
+        return h13
+
+    # -- phase 0: approach along the line of sight (no plan yet) -----------------------------
+    def _leave_approach(self, t: _Tick5) -> int | None:
+        """To 1 once the (re-planned) start has a plan."""
+        return 1 if self.plan is not None else None
+
+    def _law_approach(self, t: _Tick5) -> tuple[float, float]:
         """No 5-step plan from here (``plan_five_step``: the spirals meet only if |ln(r0/r_G)| <
         cot(beta) |alpha0 - alpha_G|): drive along the line of sight to O (a T-curve of bearing 0,
         the target centred: it stays in view) towards O when the start is farther from it than
         the goal, away from it when nearer, until they meet; the plan's start is then the
         current position (averaged again from here)."""
         p = self.params
-        self.p0_sum, self.p0_n = xz.copy(), 1
-        sgn = 1.0 if np.hypot(*(xz - self.O)) > np.hypot(*self.O) else -1.0
-        b = bearing_of(xz, phi, self.O)
+        self.p0_sum, self.p0_n = t.xz.copy(), 1
+        sgn = 1.0 if np.hypot(*(t.xz - self.O)) > np.hypot(*self.O) else -1.0
+        b = bearing_of(t.xz, t.phi, self.O)
         w = p.k_w * b
         v = sgn * p.v_max * float(np.clip(1.0 - abs(b) / 0.1, 0.0, 1.0))
-        events = [] if self.approaching else [f"{why}: along the line of sight to the target first"]
-        self.approaching = True
-        return Decision(action=self._saturate(v, w), info={**self._entries(H), "step": 0}, events=events)
+        return v, w
 
-    def law(self, obs: Observation, H: np.ndarray) -> Decision:
-        p = self.params
-        h11, h13, h33 = H[0, 0], H[0, 2], H[2, 2]
-        x, z, phi = planar_motion_from_homography(H, self.n, 1.0, self.ax, self.ay)
-        xz = np.array([x, z])
-        self._update_scale(xz)
-        events: list[str] = []
-        if self.step_no == 1:
-            # the position does not change while rotating: plan from the mean of its estimates
-            self.p0_sum, self.p0_n = self.p0_sum + xz, self.p0_n + 1
-            try:
-                self.plan = self._plan(self.p0_sum / self.p0_n)
-            except ValueError as e:
-                if self.plan is None:
-                    if not p.approach:
-                        return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[str(e)])
-                    return self._approach(xz, phi, H, str(e))
+    def _approach_decision(self, t: _Tick5) -> Decision:
+        """Phase 0's decision (info step 0, said once), or with ``approach`` off a stop that says why."""
+        if not self.params.approach:
+            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[t.no_plan])
+        v, w = self._law_approach(t)
+        events = [] if self.approaching else [f"{t.no_plan}: along the line of sight to the target first"]
+        self.approaching = True
+        return Decision(action=self._saturate(v, w), info={**self._entries(t.H), "step": 0}, events=events)
+
+    # -- phase 1 (G1): rotate onto the first T-curve ------------------------------------------
+    def _law_rotation(self, t: _Tick5) -> tuple[float, float]:
+        """Steps 1 and 3: rotation in place to the sub-goal h13^G."""
+        return 0.0, -self.params.k_w * (t.h13 - t.goal13) / self.ax
+
+    def _leave_rotation_1(self, t: _Tick5) -> int | None:
+        """To 2 when h13 reaches h13^G1 (O at bearing b1: the first T-curve's heading)."""
+        t.goal13 = self._h13_at(t, t.b1)
+        return 2 if abs(t.h13 - t.goal13) < self.params.eps_rot else None
+
+    # -- phase 2 (G2): forward along the first T-curve ----------------------------------------
+    def _said_plan(self, t: _Tick5) -> str:
         pl = self.plan
-        b1, b2 = pl.side1 * pl.beta, -pl.side1 * pl.beta
-        v = w = 0.0
-        alpha = float(np.arctan2(z - pl.O[1], x - pl.O[0]))
-        alpha = pl.alpha_G + wrap(alpha - pl.alpha_G)
-        s = 1.0 if pl.alpha0 > pl.alpha_G else -1.0
-        goal13 = goal33 = np.nan
-        for _ in range(2):  # allow one switch per step
-            prev = self.step_no
-            if self.step_no == 2:
-                _, goal13, _ = subgoal_entries(xz, t_curve_heading(xz, pl.O, b1 * (1.0 - self._correction(xz, alpha, 1))),
-                                               self.n, self.ax, self.ay)
-            elif self.step_no == 1:
-                _, goal13, _ = subgoal_entries(xz, t_curve_heading(xz, pl.O, b1), self.n, self.ax, self.ay)
-            if self.step_no == 1 and abs(h13 - goal13) < p.eps_rot:
-                self.step_no = 2
-                events.append(f"servo_fov_5step: plan beta={np.degrees(pl.beta):.1f} deg, I=({pl.I[0]:.3f}, {pl.I[1]:.3f}) d")
-            if self.step_no == 2:
-                _, _, goal33 = subgoal_entries(pl.I, t_curve_heading(pl.I, pl.O, b1), self.n, self.ax, self.ay)
-                # G2 reached on the second T-curve: the deviation from it changes sign
-                dev2 = self._deviation(xz, alpha, 2)
-                if self.dev2_sign is None:
-                    self.dev2_sign = np.sign(dev2)
-                if np.sign(dev2) != self.dev2_sign or abs(h33 - goal33) < p.eps_v:
-                    self.step_no = 3
-            if self.step_no == 4:
-                _, goal13, _ = subgoal_entries(xz, t_curve_heading(xz, pl.O, b2 * (1.0 + self._correction(xz, alpha, 2))),
-                                               self.n, self.ax, self.ay)
-            elif self.step_no == 3:
-                _, goal13, _ = subgoal_entries(xz, t_curve_heading(xz, pl.O, b2), self.n, self.ax, self.ay)
-            if self.step_no == 3 and abs(h13 - goal13) < p.eps_rot:
-                self.step_no = 4
-            if self.step_no == 4 and abs(h11 - h33) < p.eps_v:
-                self.step_no = 5
-            if self.step_no != prev:
-                events.append(f"servo_fov_5step: step {self.step_no} at t={obs.t:.2f}")
-            else:
-                break
-        if self.step_no == 1:
-            _, goal13, _ = subgoal_entries(xz, t_curve_heading(xz, pl.O, b1), self.n, self.ax, self.ay)
-            w = -p.k_w * (h13 - goal13) / self.ax
-        elif self.step_no == 2:
-            v = float(np.clip(p.k_v * self.sn * (h33 - goal33), -p.v_max, p.v_max))
-            w = self._los_rate(xz, phi, v) - p.k_w * (h13 - goal13) / self.ax
-        elif self.step_no == 3:
-            w = -p.k_w * (h13 - goal13) / self.ax
-        elif self.step_no == 4:
-            v = float(np.clip(p.k_v * self.sn * (h33 - h11), -p.v_max, p.v_max))
-            w = self._los_rate(xz, phi, v) - p.k_w * (h13 - goal13) / self.ax
-        else:
-            w = -p.k_w * h13 / self.ax if abs(h13) >= p.eps_13 else 0.0
-        u = self._saturate(v, w)
-        self.prev_v = float(u[0])
-        info = {**self._entries(H), "step": self.step_no, "h13_goal": float(goal13), "h33_goal": float(goal33),
-                "x_d": x, "z_d": z, "phi": phi}
-        return Decision(action=u, info=info, events=events)
+        return f"servo_fov_5step: plan beta={np.degrees(pl.beta):.1f} deg, I=({pl.I[0]:.3f}, {pl.I[1]:.3f}) d"
+
+    def _aim_curve_1(self, t: _Tick5) -> None:
+        """h13^G2: the first T-curve's bearing, corrected towards the planned spiral."""
+        t.goal13 = self._h13_at(t, t.b1 * (1.0 - self._correction(t.xz, t.alpha, 1)))
+
+    def _law_curve_1(self, t: _Tick5) -> tuple[float, float]:
+        p = self.params
+        v = float(np.clip(p.k_v * self.sn * (t.h33 - t.goal33), -p.v_max, p.v_max))
+        return v, self._los_rate(t.xz, t.phi, v) - p.k_w * (t.h13 - t.goal13) / self.ax
+
+    def _leave_curve_1(self, t: _Tick5) -> int | None:
+        """To 3 on the second T-curve (the deviation from it changes sign: "G3: rotation on reaching
+        the second T-curve"; its sign is latched at the first test) or at I, h33 = h33^G2."""
+        pl = self.plan
+        _, _, t.goal33 = subgoal_entries(pl.I, t_curve_heading(pl.I, pl.O, t.b1), self.n, self.ax, self.ay)
+        dev2 = self._deviation(t.xz, t.alpha, 2)
+        if self.dev2_sign is None:
+            self.dev2_sign = np.sign(dev2)
+        return 3 if np.sign(dev2) != self.dev2_sign or abs(t.h33 - t.goal33) < self.params.eps_v else None
+
+    # -- phase 3 (G3): rotate onto the second T-curve (the law: ``_law_rotation``) -----------
+    def _leave_rotation_2(self, t: _Tick5) -> int | None:
+        """To 4 when h13 reaches h13^G3 (O at bearing b2: the second T-curve's heading)."""
+        t.goal13 = self._h13_at(t, t.b2)
+        return 4 if abs(t.h13 - t.goal13) < self.params.eps_rot else None
+
+    # -- phase 4 (G4): backward along the second T-curve into the goal --------------------------
+    def _aim_curve_2(self, t: _Tick5) -> None:
+        """h13^G4: the second T-curve's bearing, corrected towards the planned spiral."""
+        t.goal13 = self._h13_at(t, t.b2 * (1.0 + self._correction(t.xz, t.alpha, 2)))
+
+    def _law_curve_2(self, t: _Tick5) -> tuple[float, float]:
+        p = self.params
+        v = float(np.clip(p.k_v * self.sn * (t.h33 - t.h11), -p.v_max, p.v_max))
+        return v, self._los_rate(t.xz, t.phi, v) - p.k_w * (t.h13 - t.goal13) / self.ax
+
+    def _leave_curve_2(self, t: _Tick5) -> int | None:
+        """To 5 at the goal's position: h11 = h33."""
+        return 5 if abs(t.h11 - t.h33) < self.params.eps_v else None
+
+    # -- phase 5 (G5): rotate to the goal -------------------------------------------------------
+    def _law_final(self, t: _Tick5) -> tuple[float, float]:
+        return 0.0, (-self.params.k_w * t.h13 / self.ax if abs(t.h13) >= self.params.eps_13 else 0.0)
+
+    PHASES: ClassVar[dict[int, Phase]] = {
+        0: Phase("approach", _law_approach, _leave_approach),
+        1: Phase("G1 rotate onto the first T-curve", _law_rotation, _leave_rotation_1),
+        2: Phase("G2 forward along the first T-curve", _law_curve_1, _leave_curve_1, aim=_aim_curve_1, entered=_said_plan),
+        3: Phase("G3 rotate onto the second T-curve", _law_rotation, _leave_rotation_2),
+        4: Phase("G4 backward along the second T-curve", _law_curve_2, _leave_curve_2, aim=_aim_curve_2),
+        5: Phase("G5 rotate to the goal", _law_final, _final),
+    }
