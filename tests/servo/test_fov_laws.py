@@ -117,11 +117,25 @@ def _steps(ds):
     return [int(d.info["step"]) for d in ds], [len(d.events) for d in ds]
 
 
+def _corrected_bearing(beh, p: np.ndarray, which: int) -> float:
+    """The T-curve bearing of steps 2 (which=1) and 4 (which=2) at p, by the docstrings' formula:
+    b (1 -+ clip(k_path (ln r - ln r_spiral(alpha)), +-atan(margin_px / ax) / beta))."""
+    pl, prm = beh.plan, beh.params
+    s, k = np.sign(pl.alpha0 - pl.alpha_G), 1.0 / np.tan(pl.beta)
+    q = p - pl.O
+    alpha = pl.alpha_G + np.arctan2(np.sin(np.arctan2(q[1], q[0]) - pl.alpha_G), np.cos(np.arctan2(q[1], q[0]) - pl.alpha_G))
+    ln_ref = np.log(pl.r_I) + s * k * (alpha - pl.alpha_I) if which == 1 else np.log(np.hypot(*pl.O)) - s * k * (alpha - pl.alpha_G)
+    lim = np.arctan(prm.margin_px / beh.ax) / pl.beta
+    c = float(np.clip(prm.k_path * (np.log(np.hypot(*q)) - ln_ref), -lim, lim))
+    return pl.side1 * pl.beta * (1.0 - c) if which == 1 else -pl.side1 * pl.beta * (1.0 + c)
+
+
 def test_five_step_phase_table_transitions_and_sub_goals(fov_spec):
     """FovHomography5.PHASES as documented: 1 -> 2 when the heading shows O at the first T-curve's
     bearing (the plan said on entering 2), 2 -> 3 at the meeting point I (h33 = h33^G2), 3 -> 4 with
     O at the second T-curve's bearing, 4 -> 5 at the goal's position; one line per switching tick;
-    the logged sub-goals are the entries of H at the documented poses."""
+    the logged sub-goals are the entries of H at the documented poses (off the spirals, 10% farther
+    from O, steps 2 and 4 aim at the corrected bearings)."""
     from agents.servo.fov_homography import FovHomography5, subgoal_entries, t_curve_heading
 
     xz0 = np.array(START)
@@ -129,22 +143,31 @@ def test_five_step_phase_table_transitions_and_sub_goals(fov_spec):
     pl, n, ax, ay = beh.plan, beh.n, beh.ax, beh.ay
     b1, b2 = pl.side1 * pl.beta, -pl.side1 * pl.beta
     on_1 = t_curve_heading(xz0, pl.O, b1)
-    poses = [(*START, -0.55), (*START, on_1), (*START, on_1), (*pl.I, t_curve_heading(pl.I, pl.O, b1)),
-             (*pl.I, t_curve_heading(pl.I, pl.O, b2)), (0.0, 0.0, 0.2), (0.0, 0.0, 0.0)]
-    ds, _ = _drive(fov_spec, FovHomography5, poses)
-    assert _steps(ds) == ([1, 2, 2, 3, 4, 5, 5], [0, 2, 0, 1, 1, 1, 0])
+    off_1, off_2 = pl.O + 1.1 * (xz0 - pl.O), pl.O + 1.1 * (pl.I - pl.O)
+    poses = [(*START, -0.55), (*START, on_1), (*off_1, on_1), (*pl.I, t_curve_heading(pl.I, pl.O, b1)),
+             (*pl.I, t_curve_heading(pl.I, pl.O, b2)), (*off_2, t_curve_heading(off_2, pl.O, b2)),
+             (0.0, 0.0, 0.2), (0.0, 0.0, 0.0)]
+    ds, beh = _drive(fov_spec, FovHomography5, poses)
+    assert _steps(ds) == ([1, 2, 2, 3, 4, 4, 5, 5], [0, 2, 0, 1, 1, 0, 1, 0])
     assert "plan" in ds[1].events[0]
-    assert ds[0].info["h13_goal"] == pytest.approx(subgoal_entries(xz0, on_1, n, ax, ay)[1], abs=1e-6)
+
+    def h13_at(p, bearing):
+        return subgoal_entries(p, t_curve_heading(p, pl.O, bearing), n, ax, ay)[1]
+
+    assert ds[0].info["h13_goal"] == pytest.approx(h13_at(xz0, b1), abs=1e-6)
     assert ds[1].info["h33_goal"] == pytest.approx(subgoal_entries(pl.I, t_curve_heading(pl.I, pl.O, b1), n, ax, ay)[2], abs=1e-9)
-    assert ds[3].info["h13_goal"] == pytest.approx(subgoal_entries(pl.I, t_curve_heading(pl.I, pl.O, b2), n, ax, ay)[1], abs=1e-6)
+    assert ds[2].info["h13_goal"] == pytest.approx(h13_at(off_1, _corrected_bearing(beh, off_1, 1)), abs=1e-6)
+    assert ds[3].info["h13_goal"] == pytest.approx(h13_at(pl.I, b2), abs=1e-6)
+    assert ds[5].info["h13_goal"] == pytest.approx(h13_at(off_2, _corrected_bearing(beh, off_2, 2)), abs=1e-6)
+    assert abs(ds[2].info["h13_goal"] - h13_at(off_1, b1)) > 10 and abs(ds[5].info["h13_goal"] - h13_at(off_2, b2)) > 10  # px
     v = [float(d.action[0]) for d in ds]
-    assert v[0] == v[3] == v[5] == 0.0 and v[1] > 0 and v[4] < 0      # rotations in place, forward on 2, backward on 4
-    assert ds[5].action[1] < 0 and np.array_equal(ds[6].action, [0.0, 0.0])   # G5 turns back to phi = 0, then rests
-    assert np.isnan(ds[4].info["h33_goal"]) and np.isnan(ds[6].info["h13_goal"])  # not computed in those phases
+    assert v[0] == v[3] == v[6] == 0.0 and v[1] > 0 and v[4] < 0      # rotations in place, forward on 2, backward on 4
+    assert ds[6].action[1] < 0 and np.array_equal(ds[7].action, [0.0, 0.0])   # G5 turns back to phi = 0, then rests
+    assert np.isnan(ds[4].info["h33_goal"]) and np.isnan(ds[7].info["h13_goal"])  # not computed in those phases
 
     # a tick may cross several phases: from 3, at the goal with O at the second bearing, 3 -> 4 -> 5, one line
     at_goal = (0.0, 0.0, t_curve_heading(np.zeros(2), pl.O, b2))
-    ds, _ = _drive(fov_spec, FovHomography5, poses[:2] + poses[3:4] + [at_goal])
+    ds, _ = _drive(fov_spec, FovHomography5, [poses[0], poses[1], poses[3], at_goal])
     assert _steps(ds) == ([1, 2, 3, 5], [0, 2, 1, 1])
 
 
