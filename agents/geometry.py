@@ -45,6 +45,13 @@ def wrap(a: float | np.ndarray) -> float | np.ndarray:
     return float(out) if out.ndim == 0 else out
 
 
+def wrap_atan2(a: float) -> float:
+    """The angle of ``wrap`` as atan2(sin a, cos a): equal to within an ulp, not to the bit. Only
+    the FoV homography laws use it; their recorded trajectories depend on its last bit (switching
+    them to ``wrap`` changes the servo_fov hashes, nothing measurable)."""
+    return float(np.arctan2(np.sin(a), np.cos(a)))
+
+
 def rot2(theta: float) -> np.ndarray:
     """The 2x2 rotation by theta (counter-clockwise): [[c, -s], [s, c]]."""
     c, s = np.cos(theta), np.sin(theta)

@@ -108,7 +108,7 @@ import msgspec
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.geometry import Pos
+from agents.geometry import Pos, wrap_atan2
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo.frames import centred_pixels
@@ -127,10 +127,6 @@ VARIANTS: dict[str, dict[str, object]] = {
 }
 
 
-def wrap(a: float) -> float:
-    return float(np.arctan2(np.sin(a), np.cos(a)))
-
-
 # --- the deck's geometry in the goal camera frame (x lateral right, z forward, units of d) ----
 
 
@@ -142,13 +138,13 @@ def heading_vector(phi: float) -> np.ndarray:
 def bearing_of(p: np.ndarray, phi: float, O: np.ndarray) -> float:
     """Bearing of point O from a robot at p with heading phi, counter-clockwise (left) positive."""
     d = np.asarray(O, float) - np.asarray(p, float)
-    return wrap(np.arctan2(d[1], d[0]) - (phi + np.pi / 2.0))
+    return wrap_atan2(np.arctan2(d[1], d[0]) - (phi + np.pi / 2.0))
 
 
 def t_curve_heading(p: np.ndarray, O: np.ndarray, bearing: float) -> float:
     """Heading phi at p that shows O at the given bearing (+beta: left image edge, -beta: right)."""
     d = np.asarray(O, float) - np.asarray(p, float)
-    return wrap(np.arctan2(d[1], d[0]) - bearing - np.pi / 2.0)
+    return wrap_atan2(np.arctan2(d[1], d[0]) - bearing - np.pi / 2.0)
 
 
 def subgoal_entries(xz: np.ndarray, phi: float, n: np.ndarray, ax: float, ay: float) -> tuple[float, float, float]:
@@ -190,7 +186,7 @@ def plan_five_step(p0: np.ndarray, O: np.ndarray, beta: float) -> FivePlan:
     r0v, rGv = np.asarray(p0, float) - O, -O
     r0, rG = float(np.hypot(*r0v)), float(np.hypot(*rGv))
     a0, aG = float(np.arctan2(r0v[1], r0v[0])), float(np.arctan2(rGv[1], rGv[0]))
-    a0 = aG + wrap(a0 - aG)
+    a0 = aG + wrap_atan2(a0 - aG)
     s = 1.0 if a0 > aG else -1.0
     k = 1.0 / np.tan(beta)
     aI = 0.5 * (a0 + aG) + s * (np.log(rG) - np.log(r0)) / (2.0 * k)
@@ -636,7 +632,7 @@ class FovHomography5(_FovBase):
         pl = self.plan
         t.b1, t.b2 = pl.side1 * pl.beta, -pl.side1 * pl.beta
         alpha = float(np.arctan2(t.z - pl.O[1], t.x - pl.O[0]))
-        t.alpha = pl.alpha_G + wrap(alpha - pl.alpha_G)
+        t.alpha = pl.alpha_G + wrap_atan2(alpha - pl.alpha_G)
 
     def _h13_at(self, t: _Tick5, bearing: float) -> float:
         """h13 of G(p, bearing): the current position with the heading that shows O at ``bearing``."""

@@ -50,7 +50,8 @@ def test_wrap_at_the_ends_and_of_a_zero_d_array():
 @PROP
 @given(angles)
 def test_wrap_agrees_with_atan2_away_from_the_cut(a):
-    w, ref = G.wrap(a), math.atan2(math.sin(a), math.cos(a))
+    w, ref = G.wrap(a), G.wrap_atan2(a)
+    assert ref == math.atan2(math.sin(a), math.cos(a))
     if abs(abs(ref) - math.pi) > 1e-6:
         assert abs(w - ref) < 1e-10 * max(1.0, abs(a))
 
@@ -124,11 +125,10 @@ def test_the_geometry_module_imports_numpy_and_msgspec_only():
 # Copies still defined in files other sessions were editing at the same time (to be switched to
 # agents.geometry after their merge). Only these may define them; a new copy anywhere fails.
 STILL_TO_SWITCH = {
-    "agents/servo/fov_homography.py": {"wrap"},  # atan2 form; geometry.wrap may differ by an ulp
     # not a copy: the checked entry of agents.vision (shape and finiteness), then agents.geometry's
     "agents/vision/camera_geometry.py": {"normalize_pixels"},
 }
-SHARED = {"wrap", "wrap_angle", "skew", "rot", "rot2", "rot_z", "clip_action", "normalize_pixels", "Pos", "Positive",
+SHARED = {"wrap", "wrap_atan2", "wrap_angle", "skew", "rot", "rot2", "rot_z", "clip_action", "normalize_pixels", "Pos", "Positive",
           "NonNeg", "PosInt", "Prob"}
 
 
