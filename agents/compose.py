@@ -56,6 +56,7 @@ from typing import Any, ClassVar
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from comms.messages import Message
@@ -164,7 +165,7 @@ class Composite(Behaviour):
         if nxt != self.phase:
             if nxt not in table:
                 raise ValueError(f"next_phase returned {nxt!r}, not one of {self.phase_names}")
-            events.append(f"phase {self.phase} -> {nxt} at step {obs.k}")
+            events.append(ev.PHASE.text(old=self.phase, new=nxt, k=obs.k))
             self.phase = nxt
         return Decision(action=action, outbox=outbox, info=info, events=events, products=upstream)
 

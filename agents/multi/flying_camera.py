@@ -63,6 +63,7 @@ from typing import Annotated, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, normalize_pixels, wrap
 from agents.markers import MARKER_PALETTE, tag_code
@@ -248,7 +249,7 @@ class FlyingCameraFormation(Behaviour):
         seen = [j for j in self.tags if j in cur]
         info["seen"] = float(len(seen))
         if len(seen) < 2:
-            events = [] if self.blind else [f"{len(seen)} robot(s) in view at step {obs.k}: no homography, no commands"]
+            events = [] if self.blind else [ev.CAMERA_BLIND.text(seen=len(seen), k=obs.k)]
             self.blind = True
             return Decision(action=action, info=info, events=events)
         self.blind = False

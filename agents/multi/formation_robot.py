@@ -22,6 +22,7 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
@@ -83,14 +84,14 @@ class FormationRobot(Behaviour):
             v = float(np.clip(c.v, -self.params.v_max, self.params.v_max))
             w = float(np.clip(c.w, -self.params.w_max, self.params.w_max))
             if self.waiting:
-                events.append(f"command from the camera again at step {obs.k}: moving")
+                events.append(ev.COMMAND_AGAIN.text(k=obs.k))
             self.waiting, self.heard_once = False, True
             stage = c.stage
         else:
             v = w = 0.0
             stage = 0
             if not self.waiting:
-                events.append(f"no command from the camera at step {obs.k}: stopped, waiting")
+                events.append(ev.NO_COMMAND.text(k=obs.k))
             self.waiting = True
         return Decision(action=np.array([v, w]), info={"v": v, "w": w, "waiting": float(self.waiting), "cmd_stage": float(stage)},
                         events=events)

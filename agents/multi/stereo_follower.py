@@ -66,6 +66,7 @@ import cv2
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, Prob
 from agents.multi.fuzzy_follow import FuzzyFollowParams, flc
@@ -326,11 +327,11 @@ class StereoFollower(Behaviour):
         v, w, lead = self.control.command(fix)
         if fix.found:
             if self.seen is False:
-                events.append(f"target regained: d={fix.d:.3f} m, phi={math.degrees(fix.phi):.1f} deg")
+                events.append(ev.TARGET_REGAINED.text(d=fix.d, phi=math.degrees(fix.phi)))
             elif self.seen is None:
-                events.append(f"target acquired: d={fix.d:.3f} m, phi={math.degrees(fix.phi):.1f} deg")
+                events.append(ev.TARGET_ACQUIRED.text(d=fix.d, phi=math.degrees(fix.phi)))
         elif self.seen is not False:
-            events.append(f"target lost: {fix.reason}; stopping")
+            events.append(ev.LEADER_LOST.text(reason=fix.reason))
         self.seen = fix.found
         pt = fix.point if fix.point is not None else np.full(3, math.nan)
         info = {

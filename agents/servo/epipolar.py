@@ -109,6 +109,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
@@ -273,13 +274,14 @@ class EpipolarServo(Behaviour):
         try:
             e32, e23, n_in = self._epipoles(self.goal, cam, self.goal_matcher)
         except ValueError as err:
-            return self._lost(t, info, 0.0, f"servo epipoles lost: {err}")
+            return self._lost(t, info, 0.0, "epipoles", err)
         info.update(e23=e23, e32=e32, inliers=float(n_in))
         phi_psi, psi = epipole_angles(e23, e32, alpha)
         info["sin_phi_psi"] = float(np.sin(phi_psi))
         if self.e0 is None:
-            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) if p.region and not self.restarted else None
-            region_event = [f"{self.name}: {why}"] if why else []
+            why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha, self.name) \
+                if p.region and not self.restarted else None
+            region_event = [why] if why else []
             self.e0 = (initial_e23_desired(e23, e32, p.e_switch), e32)
         else:
             region_event = []
@@ -302,12 +304,12 @@ class EpipolarServo(Behaviour):
             try:
                 v, w, events = self._depth_step(cam, t, e23, e32, alpha, info)
             except ValueError as err:
-                return self._lost(t, info, phase, f"servo depth lost: {err}")
+                return self._lost(t, info, phase, "depth", err)
         a = clip_action(v, w, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), phase=phase, v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=region_event + events)
 
-    def _lost(self, t: float, info: dict, phase: float, why: str) -> Decision:
+    def _lost(self, t: float, info: dict, phase: float, what: str, err: Exception) -> Decision:
         """Too few matches: stop; with ``search`` (at most ``restarts`` times) turn back towards
         the side where the target was last seen and restart the law from the image that shows it
         centred (a new initial view, new desired trajectories)."""
@@ -319,8 +321,9 @@ class EpipolarServo(Behaviour):
             self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_centre,
                                        direction=-self.last_u)
             self.initial, self.init_matcher, self.e0, self.depth = None, None, None, None
-            return Decision(action=np.zeros(2), info=info, events=events + [f"{why}; searching again (restart {self.restarted})"])
-        return Decision(action=np.zeros(2), info=info, events=events + ([why] if events else []))
+            return Decision(action=np.zeros(2), info=info,
+                            events=events + [ev.SERVO_LOST_SEARCHING.text(what=what, error=err, restart=self.restarted)])
+        return Decision(action=np.zeros(2), info=info, events=events + ([ev.SERVO_LOST.text(what=what, error=err)] if events else []))
 
     def _depth_step(self, cam, t: float, e23: float, e32: float, alpha: float, info: dict) -> tuple[float, float, list[str]]:
         """Step 2: v drives e_12 to e_13 (third view), w keeps e_23 = 0, then phi = 0 (see module docstring)."""

@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
@@ -172,9 +173,9 @@ class EpipoleHomographyServo(Behaviour):
                 F, _ = planar_fundamental(xg, xc, self.rng, p.ransac_px)
                 e32, e23 = planar_epipoles(F)
                 info.update(e23=e23, e32=e32)
-                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha) \
+                why = epipolar_region(e32, 0.5 * cam.size[0], p.region_frac, alpha, self.name) \
                     if p.region and self.e0 is None and not self.restarted else None
-                events += [f"{self.name}: {why}"] if why else []
+                events += [why] if why else []
                 v_F, w_F, mode = self._epipolar(t, e23, e32, alpha, info)
                 events += self.modes.set(mode if delta == 1.0 else "blend", t)
             H, _ = planar_homography(xg, xc, self.rng, p.ransac_px)
@@ -194,8 +195,8 @@ class EpipoleHomographyServo(Behaviour):
                                            direction=-self.last_u)
                 self.e0, self.h_start, self.gt = None, None, 0.0
                 return Decision(action=np.zeros(2), info=info,
-                                events=events + [f"servo lost: {err}; searching again (restart {self.restarted})"])
-            return Decision(action=np.zeros(2), info=info, events=events + ([f"servo lost: {err}"] if events else []))
+                                events=events + [ev.EH_LOST_SEARCHING.text(error=err, restart=self.restarted)])
+            return Decision(action=np.zeros(2), info=info, events=events + ([ev.EH_LOST.text(error=err)] if events else []))
         a = clip_action(delta * v_F + (1 - delta) * v_H, delta * w_F + (1 - delta) * w_H, p.v_max, p.w_max)
         info.update(mode=float(self.modes.code), v=float(a[0]), w=float(a[1]))
         return Decision(action=a, info=info, events=events)

@@ -49,6 +49,7 @@ from typing import Annotated
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
@@ -284,8 +285,9 @@ class HomographyServo(Behaviour):
                 self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, direction=-self.last_u)
                 self.init, self.phi, self.T1, self.T2 = None, None, p.T1, p.T2
                 return Decision(action=np.zeros(2), info=info,
-                                events=events + [f"servo homography lost: {err}; searching again (restart {self.restarted})"])
-            return Decision(action=np.zeros(2), info=info, events=events + ([f"servo homography lost: {err}"] if events else []))
+                                events=events + [ev.SERVO_LOST_SEARCHING.text(what="homography", error=err, restart=self.restarted)])
+            return Decision(action=np.zeros(2), info=info,
+                            events=events + ([ev.SERVO_LOST.text(what="homography", error=err)] if events else []))
         h13, h33 = float(H[0, 2]), float(H[2, 2])
         if self.init is None:
             phi0 = self.heading(heading_from_h(H, np.asarray(p.plane_normal), ax, ay))

@@ -29,6 +29,7 @@ from typing import Literal
 
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.spec import Needs
@@ -79,7 +80,7 @@ class IBVS(Behaviour):
         cam = obs[p.camera]
         ig, ic = match_descriptors(self.goal.desc, cam.desc, p.ratio)
         if len(ig) < 4:
-            return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=["ibvs: target lost"])
+            return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=[ev.TARGET_LOST.text(who=self.name)])
         s = normalize_pixels(cam.K, np.asarray(cam.uv)[ic])
         s_star = self.goal.m[ig]
         e = (s - s_star).reshape(-1)

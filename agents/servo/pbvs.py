@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.observations import Observation
 from agents.geometry import normalize_pixels
@@ -83,7 +84,7 @@ class PBVS(Behaviour):
         cam = obs[p.camera]
         ig, ic = match_descriptors(self.goal.desc, cam.desc, p.ratio)
         if len(ig) < 4:
-            return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=["pbvs: target lost"])
+            return Decision(action=np.zeros(6), info={"matches": len(ig)}, events=[ev.TARGET_LOST.text(who=self.name)])
         T_cg = planar_pose(self.goal.X[ig], normalize_pixels(cam.K, np.asarray(cam.uv)[ic]))
         R = T_cg[:3, :3].T
         t = -R @ T_cg[:3, 3]

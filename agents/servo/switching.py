@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents import events as ev
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
 from agents.servo.matching import correspond
@@ -68,18 +69,17 @@ class TargetSearch:
             return 0.0, []
         if self.in_view(x_cur, half_width):
             self.done = True
-            return 0.0, ([f"{who}: search: target in view at t={t:.2f} ({len(x_cur)} matches)"] if self.turned > 0 else [])
+            return 0.0, ([ev.SEARCH_IN_VIEW.text(who=who, t=t, matches=len(x_cur))] if self.turned > 0 else [])
         if self.turned >= self.max_turn:
             self.failed = True
-            return 0.0, [f"{who}: cannot start: the goal image's features are not seen from here "
-                         f"(at most {len(x_cur)} matches, a full turn)"]
+            return 0.0, [ev.CANNOT_START.text(who=who, matches=len(x_cur))]
         if len(x_cur):
             w = float(np.clip(-self.gain * np.arctan(float(np.mean(x_cur[:, 0])) / ax), -self.w, self.w))
         else:
             w = self.direction * self.w
         first = self.turned == 0.0
         self.turned += abs(w) * dt
-        return w, ([f"{who}: search: rotating to find the target at t={t:.2f}"] if first else [])
+        return w, ([ev.SEARCH_ROTATING.text(who=who, t=t)] if first else [])
 
 
 def search_decision(search: TargetSearch, goal, cam, ratio: float, matcher, t: float, dt: float, who: str,
@@ -98,8 +98,9 @@ def search_decision(search: TargetSearch, goal, cam, ratio: float, matcher, t: f
     return Decision(action=clip_action(0.0, w, v_max, w_max), info=info, events=events)
 
 
-def epipolar_region(e32: float, half_width: float, frac: float, ax: float) -> str | None:
-    """Why an epipolar (FM) start cannot be served by a pinhole camera, or None.
+def epipolar_region(e32: float, half_width: float, frac: float, ax: float, who: str) -> str | None:
+    """The event (``outside_epipolar_region``) of ``who`` when an epipolar (FM) start cannot be
+    served by a pinhole camera, or None.
 
     Step 1 of the FM laws drives e_23 (the target's centre in the current image) along with
     e_32 = -ax tan(psi) (the robot's centre in the target image, psi its bearing off the target's
@@ -110,12 +111,12 @@ def epipolar_region(e32: float, half_width: float, frac: float, ax: float) -> st
     and carries on)."""
     if abs(e32) <= frac * half_width:
         return None
-    return (f"outside the epipolar region: {np.degrees(np.arctan(abs(e32) / ax)):.0f} deg off the target's axis "
-            f"(|e_32| = {abs(e32):.0f} px > {frac * half_width:.0f} px), the target's centre leaves the image on the way")
+    return ev.OUTSIDE_EPIPOLAR_REGION.text(who=who, deg=np.degrees(np.arctan(abs(e32) / ax)), e32=abs(e32),
+                                           limit=frac * half_width)
 
 
 class ModeLog:
-    """Remembers a law's current mode and turns each change into an event string."""
+    """Remembers a law's current mode and turns each change into an event (``servo_switch``)."""
 
     def __init__(self, mode: str = "start") -> None:
         self.mode = mode
@@ -124,7 +125,7 @@ class ModeLog:
         if mode == self.mode:
             return []
         old, self.mode = self.mode, mode
-        return [f"servo switch {old} -> {mode} at t={t:.3f}"]
+        return [ev.SERVO_SWITCH.text(old=old, new=mode, t=t)]
 
     @property
     def code(self) -> int:

@@ -95,6 +95,7 @@ from typing import Annotated, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import NonNeg, Pos
 from agents.observations import Observation
@@ -344,7 +345,7 @@ class UavAdaptiveTracking(Behaviour):
             self.omega_v_prev = None
             gamma = self.I @ (-c["k4"] * Om) + np.cross(Om, self.I @ Om)
             return Decision(action=np.concatenate([[0.0], paper_torque_to_framework(gamma)]),
-                            events=[f"uav_adaptive: only {int(ok.sum())} target points seen at t={obs.t:.2f}"],
+                            events=[ev.FEW_TARGET_POINTS.text(seen=int(ok.sum()), t=obs.t)],
                             info={**self._info(self.rho_hat, self.b_hat, np.full(3, np.nan), np.full(3, np.nan), uv_log, cam.K, eps_d[0]),
                                   "thrust": float(self.T)})
         if self.T <= 1e-3 * self.m * self.g:
@@ -373,7 +374,7 @@ class UavAdaptiveTracking(Behaviour):
         self.b_hat += dt * q["b_dot"]
         self.rho_hat += dt * q["rho_dot"]
         self.T += dt * T_dot
-        events = ["uav_adaptive: adaptation gains boosted"] if self.boosted and not self._announced else []
+        events = [ev.GAINS_BOOSTED.text()] if self.boosted and not self._announced else []
         self._announced = self.boosted
         return Decision(action=np.concatenate([[T_dot], paper_torque_to_framework(gamma)]), info=info, events=events)
 

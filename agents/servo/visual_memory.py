@@ -65,6 +65,7 @@ from typing import Annotated, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
@@ -239,7 +240,7 @@ class VisualMemory(Behaviour):
         self.pose_prev = None
         self.seg_t, self.eps_min, self.e0, self.rising, self.travelled = 0.0, np.inf, None, 0, 0.0
         self.eps_hist = []
-        return [f"visual_memory_nav: key image {self.key} at t={t:.2f}"]
+        return [ev.KEY_IMAGE.text(key=self.key, t=t)]
 
     def _others(self, i: int, exclude: tuple[int, ...] = ()) -> list[int]:
         """The two other key images of a bearing-camera pose fit for key i (its nearest neighbours)."""
@@ -307,7 +308,7 @@ class VisualMemory(Behaviour):
             if last:
                 self.done = True
                 return Decision(action=np.zeros(2), info={"key": self.key, "eps": eps},
-                                events=[f"visual_memory_nav: stop at the last key image, t={obs.t:.2f}"])
+                                events=[ev.LAST_KEY_STOP.text(t=obs.t)])
             events += self._switch(obs.t)
             last = self.key == len(self.keys) - 1
             eps, t = self._measure(cam)

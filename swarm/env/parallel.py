@@ -46,6 +46,7 @@ from pettingzoo import ParallelEnv
 
 from swarm import config
 from swarm.env.observation import goal_image
+from swarm.runtime.events import BODY_HALTED
 
 
 def _override_list(overrides: dict[str, Any]) -> list[str]:
@@ -194,7 +195,7 @@ class SwarmParallelEnv(ParallelEnv):
         infos = {a: {"metrics": dict(metrics), **self._errors(a)} for a in live}
         for a in live:
             if self._index[a] in faults:
-                infos[a]["terminated"] = f"body halted: {faults[self._index[a]]}"
+                infos[a]["terminated"] = BODY_HALTED.text(reason=faults[self._index[a]])
             elif stopped:
                 infos[a]["truncated"] = stopped
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]

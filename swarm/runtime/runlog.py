@@ -49,6 +49,7 @@ import numpy as np
 
 from swarm.config import dump_yaml
 from swarm.report import plural
+from swarm.runtime.events import INFO_NOT_LOGGED
 
 
 RUN_FILES = ("config.yaml", "meta.json", "events.jsonl", "summary.json", "chunks")
@@ -275,7 +276,7 @@ class RunLog:
             if arr is None:
                 if key not in self._info_warned:
                     self._info_warned.add(key)
-                    self.event(rows[-1]["k"], "", f"info[{key!r}] has varying shapes or is not numeric: not logged")
+                    self.event(rows[-1]["k"], "", INFO_NOT_LOGGED.text(key=repr(key)))
                 continue
             arrays[f"info_{_safe_key(key)}"] = arr
         name = f"{self.chunk:06d}.npz"

@@ -39,6 +39,7 @@ from swarm.sensing.sensors import make_sensor
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import make_landmarks
 from swarm.world.state import Group, World
+from swarm.runtime.events import AGENT_FAILED, BODY_HALTED
 from swarm.runtime.executors import Decisions, Executor, RemoteExecutor, events_of, outboxes_of
 from swarm.runtime.factory import make_executor
 
@@ -310,7 +311,7 @@ class Simulation:
         for i in halted:  # the body left its valid region: the agent stops with it
             self.active[i] = False
             self.executor.active[i] = False
-        events = list(p.events) + [(self.ids[i], f"body halted: {self.world.faults[i]}") for i in halted]
+        events = list(p.events) + [(self.ids[i], BODY_HALTED.text(reason=self.world.faults[i])) for i in halted]
         events += [(self.ids[i], e) for i, e in events_of(decisions)]
         result = StepResult(k, self.world, p.graph, decisions, self.actions, links, p.truths, events, observations=p.obs)
         result.metrics = self.metrics(result)
@@ -409,7 +410,7 @@ class Simulation:
     def _handle_failures(self) -> list[tuple[str, str]]:
         events, stops = [], []
         for f in self.executor.failures:
-            events.append((f.agent, f"agent failed: {f.error.strip()}"))
+            events.append((f.agent, AGENT_FAILED.text(error=f.error.strip())))
             if f.index in self.learners:  # the learner keeps its body: only its behaviour is out
                 self.behaviour_errors[f.index] = f.error.strip().splitlines()[-1]
                 continue

@@ -40,6 +40,7 @@ from typing import Annotated, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos
 from agents.multi.association import messages as assoc_messages
@@ -134,10 +135,10 @@ class DataAssociation(Behaviour):
         n = self.node
         out = []
         if n.done and not self.was_done:
-            out.append(f"association done at tick {n.tick}: {n.progress.rounds} rounds, {len(n.peers)} peers, "
-                       f"{n.n_inconsistent} own features in inconsistent components")
+            out.append(ev.ASSOCIATION_DONE.text(tick=n.tick, rounds=n.progress.rounds, peers=len(n.peers),
+                                                inconsistent=n.n_inconsistent))
         elif self.was_done and not n.done:
-            out.append(f"association done withdrawn at tick {n.tick}: new information, waiting for {n.waiting()}")
+            out.append(ev.ASSOCIATION_WITHDRAWN.text(tick=n.tick, waiting=n.waiting()))
         self.was_done = n.done
         return out
 
