@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.events import FEW_TARGET_POINTS
+
 P = "agents[0].params."
 CAM = "agents[0].sensors.camera."
 UNBOUNDED = [f"{CAM}width=200000", f"{CAM}height=200000", f"{CAM}u0=100000", f"{CAM}v0=100000"]
@@ -116,7 +118,7 @@ def run(job: tuple) -> dict:
                 rec["b"].append(d.info["b_hat"] if d else np.nan)
                 rec["T"].append(d.info.get("thrust", np.nan) if d else np.nan)
                 rec["tilt"].append(float(np.degrees(np.arccos(np.clip(r.world.states[0][0, 14], -1, 1)))))
-                if lost is None and any("target points seen" in e for _, e in r.events):
+                if lost is None and any(FEW_TARGET_POINTS.matches(e) for _, e in r.events):
                     lost = r.world.t
         except AgentFailed as e:
             msg = str(e).split(": ", 1)[-1]

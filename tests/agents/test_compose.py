@@ -11,6 +11,7 @@ import pytest
 
 import compose_behaviours  # noqa: F401 - registers t_counter, t_reader, t_phased
 from agents.compose import Stack
+from agents.events import PHASE
 from swarm import config
 from swarm.runtime import Simulation
 from swarm_factories import composed_raw, run_raw
@@ -64,8 +65,8 @@ def test_a_named_composite_switches_phase_on_its_own_condition_and_idles_inactiv
     totals = [r.decisions[0].info["t_counter.total"] for r in res]
     switch = next(k for k, t in enumerate(totals) if t >= 4)
     assert phases == [0] * (switch + 1) + [1] * (len(res) - switch - 1)
-    ev = [e for r in res for a, e in r.events if a == "robot_0" and e.startswith("phase")]
-    assert ev == [f"phase count -> read at step {switch}"]
+    said = [PHASE.fields(e) for r in res for a, e in r.events if a == "robot_0" and PHASE.matches(e)]
+    assert said == [{"old": "count", "new": "read", "k": switch}]
     first_read = res[switch + 1].decisions[0]
     assert first_read.info["t_reader.steps"] == 1  # the reader did not step while its phase had not come
     assert "t_reader.steps" not in res[switch].decisions[0].info

@@ -15,7 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents import events as ev
+from swarm.runtime.events import AGENT_FAILED
+
 SEARCH = 11.0                                # agents/servo/modes.py: the target search before a law starts
+# the law's own statements about its start, by priority (Outcome.said)
+LOST = (ev.SERVO_LOST_SEARCHING, ev.SERVO_LOST, ev.EH_LOST_SEARCHING, ev.EH_LOST, ev.TARGET_LOST, AGENT_FAILED)
+SAID = ((ev.CANNOT_START,), LOST, (ev.OUTSIDE_EPIPOLAR_REGION,))
 PX_PER_RAD_PANORAMA = 1024 / (2 * math.pi)   # the trifocal scenario's bearing sensor: 1024 px around
 
 
@@ -73,7 +79,8 @@ def ring_starts(goal: tuple[float, float, float], radii: tuple[float, ...], bear
 @dataclass
 class Outcome:
     """One robot of a batch: its start, final pose errors, the largest number of target points
-    it lost from the image, its events (first lines), and the verdict."""
+    it lost from the image, its events, whether it searched for its target first (info mode
+    ``search``), and the verdict."""
 
     start: tuple[float, float, float]
     pos_err: float
@@ -83,13 +90,15 @@ class Outcome:
     ok: bool = False
     route_dev: float = 0.0
     last: str = ""                 # the law's mode (or step) at the end of the run
+    searched: bool = False
 
     @property
     def said(self) -> str:
-        """The law's own statement about the start (an event with 'cannot' or 'lost'), if any."""
-        for keys in (("cannot",), ("lost:", "lost", "failed"), ("outside",)):
+        """The law's own statement about the start (a ``cannot_start``, lost or failed, else an
+        ``outside_epipolar_region`` event), if any."""
+        for kinds in SAID:
             for e in self.events:
-                if any(k in e for k in keys) and "switch" not in e:
+                if any(k.matches(e) for k in kinds):
                     return e
         return ""
 
@@ -119,6 +128,7 @@ class _Keep:
         self.n, self.camera, self.route = n, camera, route
         self.dev = np.zeros(n)
         self.started = np.zeros(n, bool)
+        self.searched = np.zeros(n, bool)
         self.last = [""] * n
         self.lost = np.zeros(n, int)
         self.events: list[list[str]] = [[] for _ in range(n)]
@@ -136,6 +146,8 @@ class _Keep:
         for i, d in enumerate(r.decisions[: self.n]):
             if d is not None and d.info.get("mode") != SEARCH:
                 self.started[i] = True
+            if d is not None and d.info.get("mode") == SEARCH:
+                self.searched[i] = True
             if d is not None:
                 self.last[i] = _last_mode(d.info)
         if self.camera is not None and r.truths:
@@ -175,7 +187,8 @@ def run_batch(law: Law, starts: list[tuple[float, float, float]] | None, noise_p
         x = keep.states[i]
         pe = float(np.hypot(x[0] - goal[0], x[1] - goal[1]))
         he = float(abs(math.degrees(math.atan2(math.sin(x[2] - goal[2]), math.cos(x[2] - goal[2])))))
-        o = Outcome(tuple(s), pe, he, int(keep.lost[i]), keep.events[i], route_dev=float(keep.dev[i]), last=keep.last[i])
+        o = Outcome(tuple(s), pe, he, int(keep.lost[i]), keep.events[i], route_dev=float(keep.dev[i]), last=keep.last[i],
+                    searched=bool(keep.searched[i]))
         o.ok = (pe <= bound_p and (he <= bound_h or not law.heading) and (o.fov_lost == 0 or not law.fov)
                 and (not law.route or o.route_dev <= law.route_max))
         out.append(o)

@@ -8,7 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents.events import SERVO_SWITCH
 from agents.servo.frames import centred_pixels, deck_pose
+from agents.servo.modes import MODE_NAMES
 from agents.vision.planar_motion import (fit_planar_fundamental, planar_epipoles, planar_fundamental,
                                          refine_planar_fundamental)
 from agents.servo.epipolar import (decoupling_control, depth_sensitivity, epipole_angles, epipole_jacobian,
@@ -169,8 +171,10 @@ def test_metrics_report_the_ground_truth_errors_and_switches(tmp_path):
     modes = run["info_mode"][1:, 0]
     n_sw = int(np.sum(np.diff(modes) != 0))
     assert run["metric_servo_switches"][-1] == n_sw > 0
-    switch_events = [e for e in run.events if e["event"].startswith("servo switch")]
-    assert len(switch_events) == n_sw + 1  # + the first "start -> ..." event
+    said = [(f["old"], f["new"]) for e in run.events if (f := SERVO_SWITCH.fields(e["event"]))]
+    names = ["start"] + [MODE_NAMES[int(m)] for m in run["info_mode"][:, 0] if np.isfinite(m)]  # NaN: no mode logged
+    assert said == [(a, b) for a, b in zip(names, names[1:]) if a != b]  # the first: "start -> ..."
+    assert len(said) == n_sw + 1
 
 
 # with 0.5 px noise the final error is bounded by the goal image's noise through e_13 (module

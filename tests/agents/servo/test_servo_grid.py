@@ -13,7 +13,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from servo_grid import SEARCH, laws, run_batch, start_region
+from agents import events as ev
+from servo_grid import LOST, SEARCH, laws, run_batch, start_region
 
 LAWS = laws()
 
@@ -46,7 +47,7 @@ def test_homography_reaches_the_goal_from_starts_that_do_not_see_the_target():
     the law stopped at once: no matches)."""
     out = run_batch(LAWS["homography"], grid("homography", 7, 8, 9, 10), 0.0, 0)
     assert all(o.ok for o in out), [(o.start, o.pos_err, o.head_err, o.said) for o in out]
-    assert all(any("search" in e for e in o.events) for o in out)
+    assert all(o.searched for o in out)
 
 
 def test_homography_paper_variant_does_not_search():
@@ -54,7 +55,7 @@ def test_homography_paper_variant_does_not_search():
     the target it has no matches and stops, where the default converges."""
     law = replace(LAWS["homography"], overrides=("agents[0].params.variant=paper",))
     out = run_batch(law, grid("homography", 8), 0.0, 0, steps=60)
-    assert not out[0].ok and "lost" in out[0].said
+    assert not out[0].ok and any(k.matches(out[0].said) for k in LOST)
 
 
 def test_epipolar_from_close_starts():
@@ -74,15 +75,15 @@ def test_epipole_homography_from_close_starts():
 def test_epipolar_says_when_the_start_is_outside_its_region():
     """45 deg off the target's axis, 1 m: the law says so once at the start (one line)."""
     out = run_batch(LAWS["epipolar"], grid("epipolar", 0), 0.0, 0, steps=30)
-    said = [e for e in out[0].events if "outside the epipolar region" in e]
-    assert len(said) == 1 and "45 deg off the target's axis" in said[0]
+    said = [f for e in out[0].events if (f := ev.OUTSIDE_EPIPOLAR_REGION.fields(e))]
+    assert len(said) == 1 and said[0]["deg"] == 45
 
 
 def test_fov_three_step_hands_over_outside_the_straight_line_region():
     """The issue's start (-1.5, -0.8, 0.5 rad): the straight line would lose 11 of 40 target
     points; the 3-step law hands over to the 5-step (T-curves), which keeps all 40 in view."""
     out = run_batch(LAWS["fov_3step"], [(-1.5, -0.8, 0.5)], 0.0, 0)[0]
-    assert any("hands over to servo_fov_5step" in e for e in out.events)
+    assert [f["to"] for e in out.events if (f := ev.HANDS_OVER.fields(e))] == ["servo_fov_5step"]
     assert out.fov_lost == 0
 
 
@@ -107,4 +108,4 @@ def test_visual_memory_omni_follows_the_route():
     law = LAWS["visual_memory_omni"]
     out = run_batch(law, [(-3.05, -1.95, 0.05)], 0.0, 0)[0]
     assert out.ok, (out.pos_err, out.route_dev, out.events[-3:])
-    assert sum(e.startswith("visual_memory_nav: key image") for e in out.events) == 10
+    assert [f["key"] for e in out.events if (f := ev.KEY_IMAGE.fields(e))] == list(range(1, 11))

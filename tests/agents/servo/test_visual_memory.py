@@ -3,12 +3,12 @@ follows the taught key images in order and stops at the last one."""
 
 from __future__ import annotations
 
-import re
 from functools import lru_cache
 
 import numpy as np
 import pytest
 
+from agents.events import LAST_KEY_STOP
 from servo_fixtures import run
 
 # the end of the scenario's route: the last two key images of the left turn, then the straight part
@@ -16,6 +16,12 @@ ROUTE = "[[-0.233, -1.243, 0.9], [0.064, -0.725, 1.2], [0.195, -0.141, 1.5], [0.
 LAST = (0.28, 1.056, 1.5)
 SHORT = (f"agents[0].goal.path={ROUTE}", "agents[0].init.poses=[[-0.303, -1.251, 0.93]]",
          "world.landmarks[0].count=300", "sim.steps=450")
+
+
+def key_switches(tr) -> list[int]:
+    """The key images robot 0 switched to, in order (``info["key"]`` where it changes)."""
+    key = tr.info_of(0, "key")
+    return [int(k) for k in key[1:][np.diff(key) != 0]]
 
 
 @lru_cache(maxsize=1)
@@ -26,9 +32,8 @@ def short_run():
 @pytest.mark.slow
 def test_follows_the_key_images_in_order_and_stops_at_the_last():
     tr = short_run()
-    keys = [int(m.group(1)) for e in tr.events_of("robot_0") if (m := re.search(r"key image (\d+)", e))]
-    assert keys == [1, 2, 3, 4]
-    assert any("stop at the last key image" in e for e in tr.events_of("robot_0"))
+    assert key_switches(tr) == [1, 2, 3, 4]
+    assert any(LAST_KEY_STOP.matches(e) for e in tr.events_of("robot_0"))
     s = tr.states[-1][0]
     assert np.hypot(s[0] - LAST[0], s[1] - LAST[1]) < 0.02  # position error at the last key pose
     assert abs(np.degrees(s[2] - LAST[2])) < 3.0  # heading is not controlled: measured < 1 deg
@@ -42,8 +47,7 @@ def test_follows_the_key_images_in_order_and_stops_at_the_last():
 def test_with_pixel_noise():
     """0.5 px noise: same key sequence, within 3 cm of the last key pose (measured ~1.3 cm on the full route)."""
     tr = run("visual_memory_nav", *SHORT, "agents[0].sensors.camera.noise_px=0.5")
-    keys = [int(m.group(1)) for e in tr.events_of("robot_0") if (m := re.search(r"key image (\d+)", e))]
-    assert keys == [1, 2, 3, 4]
+    assert key_switches(tr) == [1, 2, 3, 4]
     s = tr.states[-1][0]
     assert np.hypot(s[0] - LAST[0], s[1] - LAST[1]) < 0.03
     assert tr.metric("servo_route_deviation").max() < 0.1

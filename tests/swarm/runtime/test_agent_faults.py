@@ -17,6 +17,7 @@ from proc_tree import is_stopped, wait_gone
 from swarm_factories import consensus_raw
 from swarm import config
 from swarm.runtime import AgentFailed, RunLog, Simulation, load_run
+from swarm.runtime.events import AGENT_FAILED
 
 STEPS = 8
 
@@ -66,9 +67,9 @@ def test_a_misbehaving_agent_is_left_behind_under_continue(tmp_path, executor, h
     assert sim.run() == "completed"
     run = load_run(tmp_path / "run")
     assert_left_behind(run)
-    failed = [e for e in run.events if e["event"].startswith("agent failed")]
+    failed = [e for e in run.events if AGENT_FAILED.matches(e["event"])]
     assert [(e["k"], e["agent"]) for e in failed] == [(3, "robot_1")]
-    assert EXPECTED[how] in failed[0]["event"]
+    assert EXPECTED[how] in AGENT_FAILED.fields(failed[0]["event"])["error"]
     assert run.summary["status"] == "completed"
     assert wait_gone(procs) == []  # no agent process outlives the run
 
@@ -101,8 +102,8 @@ def test_an_agent_process_killed_or_stopped_is_an_agent_failure(tmp_path, sig):
     assert sim.run(STEPS - 3) == "completed"
     run = load_run(tmp_path / "run")
     assert_left_behind(run)
-    failed = [e for e in run.events if e["event"].startswith("agent failed")]
+    failed = [e for e in run.events if AGENT_FAILED.matches(e["event"])]
     assert [(e["k"], e["agent"]) for e in failed] == [(3, "robot_1")]
     want = "exited with code -9" if sig == "SIGKILL" else "no answer within 1 s (agent timeout)"
-    assert want in failed[0]["event"]
+    assert want in AGENT_FAILED.fields(failed[0]["event"])["error"]
     assert wait_gone(procs) == []  # the stopped one was killed and reaped too

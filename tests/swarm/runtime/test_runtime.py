@@ -17,6 +17,7 @@ import faulty_behaviours  # noqa: F401 - registers test_faulty
 from swarm_factories import consensus_raw
 from swarm import config
 from swarm.runtime import AgentFailed, RunLog, Simulation, load_run
+from swarm.runtime.events import AGENT_FAILED
 from swarm.runtime.runlog import RunData
 
 
@@ -58,7 +59,8 @@ def test_failed_agent_stops_the_run_naming_the_agent(tmp_path, executor, how):
         sim.run()
     events = load_run(tmp_path).events
     assert events and events[0]["agent"] == "robot_1"
-    assert ("deliberate failure" in events[0]["event"]) if how == "raise" else ("exit" in events[0]["event"] and "7" in events[0]["event"])
+    error = AGENT_FAILED.fields(events[0]["event"])["error"]
+    assert ("deliberate failure" in error) if how == "raise" else ("exit" in error and "7" in error)
     if executor == "processes":
         assert not sim.executor.procs  # closed
 
@@ -73,7 +75,7 @@ def test_failed_agent_can_be_left_behind_and_the_run_carries_on(tmp_path, execut
     assert x.shape[0] == 9
     assert np.allclose(x[5:, 1], x[4, 1])  # robot_1 stopped after its failure at step 3
     assert not np.allclose(x[5:, 0], x[4, 0])  # the others go on
-    assert "Traceback" in run.events[0]["event"]
+    assert "Traceback" in AGENT_FAILED.fields(run.events[0]["event"])["error"]
 
 
 def _spawn_run(tmp_path, raw, extra=()):

@@ -10,6 +10,7 @@ import pytest
 
 from agents.base import Behaviour, Decision
 from swarm.registry import register_behaviour
+from swarm.runtime.events import BODY_HALTED
 from swarm.world.bodies import make_body
 from swarm.world.landmarks import Landmarks
 from swarm.world.state import Group, World
@@ -105,7 +106,7 @@ def test_tick_records_the_halt_and_stops_the_run(tmp_path):
         sim.run()
     r = load_run(tmp_path / "r")
     assert r.summary["status"] == "agent_failed"
-    assert [(e["k"], e["agent"]) for e in r.events] == [(4, "cam_0")] and r.events[0]["event"].startswith("body halted: below")
+    assert [(e["k"], e["agent"]) for e in r.events] == [(4, "cam_0")] and BODY_HALTED.fields(r.events[0]["event"])["reason"].startswith("below")
     z = r.states("cam")[:, 0, 2]
     assert z.min() == 0.0 and z[-1] == 0.0  # the step of the contact is recorded: at rest on the ground
 
@@ -119,7 +120,7 @@ def test_tick_carries_on_without_the_halted_agent():
     halts = []
     for _ in range(20):
         r = sim.step()
-        halts += [(r.k, a) for a, e in r.events if e.startswith("body halted")]
+        halts += [(r.k, a) for a, e in r.events if BODY_HALTED.matches(e)]
     sim.close()
     assert halts == [(4, "cam_0")]  # once
     assert list(sim.active) == [False, True] and list(sim.executor.active) == [False, True]

@@ -145,13 +145,15 @@ def test_moving_robots_associate_the_neighbours_they_meet():
                                    "agents[0].count=6", "comms.latency=1"])
     sim = Simulation(sc)
     sim.reset()
-    events, first_graph, edges = [], None, set()
+    withdrawn, done, first_graph, edges = 0, None, None, set()
     try:
         for _ in range(sc.sim.steps):
             r = sim.step()
             first_graph = first_graph if first_graph is not None else set(map(tuple, r.graph.edges.tolist()))
             edges |= set(map(tuple, r.graph.edges.tolist()))
-            events += [e for _, e in r.events if "association" in e]
+            now = np.array([d.info["done"] for d in r.decisions])
+            withdrawn += 0 if done is None else int(np.sum((done == 1) & (now == 0)))  # info["done"] 1 -> 0
+            done = now
             for d in r.decisions:  # what a layer stacked on the robot reads (Decision.products)
                 own = d.products
                 assert np.array_equal(own["labels"], d.info["labels"][: len(own["labels"])]) and own["done"] == bool(d.info["done"])
@@ -160,7 +162,7 @@ def test_moving_robots_associate_the_neighbours_they_meet():
     finally:
         sim.close()
     assert edges != first_graph
-    assert any("withdrawn" in e for e in events)
+    assert withdrawn > 0
     assert r.metrics["assoc_done"] == 1.0 and r.metrics["assoc_consistent"] == 1.0
     run = SimpleNamespace(nodes=nodes, completed=True, ticks=sc.sim.steps)
     pairs = agreed_pairs(run)

@@ -57,17 +57,20 @@ def raw(formation: list[list[float]], steps: int = 200, seed: int = 1, cam_init=
 
 
 def run(r: dict, executor: str | None = None) -> dict[str, Any]:
-    """Run the scenario; returns the camera's info per step, robot events, metrics and states."""
+    """Run the scenario; returns the camera's info per step, the events, each robot's
+    ``info["waiting"]`` per step (agent id -> 0/1), metrics and states."""
     if executor:
         r = {**r, "sim": {**r["sim"], "executor": executor}}
     sim = Simulation(config.validate(r))
     sim.reset()
-    out: dict[str, Any] = {"info": [], "events": [], "metrics": [], "cam": [], "robots": []}
+    out: dict[str, Any] = {"info": [], "events": [], "waiting": [], "metrics": [], "cam": [], "robots": []}
     try:
         for _ in range(r["sim"]["steps"]):
             s = sim.step()
             out["info"].append(law_info(s.decisions[0].info))
             out["events"].extend(s.events)
+            out["waiting"].append({a: d.info["waiting"] for a, d in zip(sim.ids, s.decisions)
+                                   if d is not None and "waiting" in d.info})
             out["metrics"].append(s.metrics)
             out["cam"].append(s.world.states[0][0].copy())
             out["robots"].append(s.world.states[1].copy())
@@ -75,6 +78,18 @@ def run(r: dict, executor: str | None = None) -> dict[str, Any]:
         sim.close()
     out["final"] = out["metrics"][-1]
     return out
+
+
+def waiting_switches(out: dict[str, Any]) -> tuple[list[str], list[str]]:
+    """(robots that stopped to wait, robots that moved again), once per switch of their
+    ``info["waiting"]`` (a robot starts not waiting)."""
+    stops, resumes, was = [], [], {}
+    for step in out["waiting"]:
+        for a, w in step.items():
+            if w != was.get(a, 0.0):
+                (stops if w else resumes).append(a)
+            was[a] = w
+    return stops, resumes
 
 
 def law_info(info: dict[str, Any]) -> dict[str, Any]:

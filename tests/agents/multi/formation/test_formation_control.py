@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from formation_case import SHAPES, grid, raw, run
+from formation_case import SHAPES, grid, raw, run, waiting_switches
+
+from agents.events import CAMERA_BLIND
 
 NOISE_FREE_SHAPE = 2.0  # % of the formation's rms radius (issue 9)
 NOISE_FREE_ORIENT = 3.0  # deg
@@ -86,18 +88,18 @@ def test_robots_that_hear_nothing_stop_and_wait_with_an_event(why):
         out = run(raw(SHAPES["square"], steps=20, comms={"range": 3.0}))
     else:  # the camera looks at an empty patch of floor: no homography, no commands
         out = run(raw(SHAPES["square"], steps=20, cam_init=(6.0, 6.0, 0.0)))
-        assert [e for a, e in out["events"] if a == "camera_0"] == ["0 robot(s) in view at step 0: no homography, no commands"]
+        assert [CAMERA_BLIND.fields(e) for a, e in out["events"] if a == "camera_0"] == [{"seen": 0, "k": 0}]
     r = np.asarray(out["robots"])
     assert np.array_equal(r[0], r[-1])
-    waiting = [a for a, e in out["events"] if "stopped, waiting" in e]
-    assert sorted(waiting) == [f"robot_{j}" for j in range(4)]  # once each, not every step
+    stops, resumes = waiting_switches(out)
+    assert sorted(stops) == [f"robot_{j}" for j in range(4)] and resumes == []  # once each, not every step
 
 
 @pytest.mark.slow
 def test_lost_messages_make_robots_wait_but_the_formation_is_still_reached():
     out = run(raw(SHAPES["vee"], steps=300, seed=3, comms={"range": 5.0, "loss": 0.3}))
-    assert sum("stopped, waiting" in e for _, e in out["events"]) > 20
-    assert sum("moving" in e for _, e in out["events"]) > 20
+    stops, resumes = waiting_switches(out)
+    assert len(stops) > 20 and len(resumes) > 20
     _converged(out)
 
 

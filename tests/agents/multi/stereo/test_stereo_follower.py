@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from agents.base import AgentSpec
+from agents.events import LEADER_LOST, TARGET_ACQUIRED, TARGET_REGAINED
 from agents.multi.stereo_follower import StereoFollower, lyapunov_law, wheel_speeds
 from agents.multi.stereo_leader import LeaderSegment, StereoLeader, leader_command
 from agents.observations import Observation
@@ -30,19 +31,19 @@ def test_lost_stops_and_says_so_regained_tracks_again():
     beh.reset(_spec(sc), np.random.default_rng(0))
     seen, behind = (1.2, 0.1, 0.0), (-1.0, 0.0, 0.0)
     d0 = beh.step(_obs(0, seen), [])
-    assert d0.events and d0.events[0].startswith("target acquired")
+    assert len(d0.events) == 1 and TARGET_ACQUIRED.matches(d0.events[0])
     d, phi = true_d_phi(seen)
     v, w = lyapunov_law(d, phi, beh.params)
     body = sc.agents[1].body
     assert np.allclose(d0.action, wheel_speeds(v, w, body["wheel_radius"], body["axle_length"]), rtol=0.05, atol=0.05)
     lost = beh.step(_obs(1, behind), [])
     assert np.array_equal(lost.action, [0.0, 0.0])
-    assert len(lost.events) == 1 and lost.events[0].startswith("target lost:") and "stopping" in lost.events[0]
+    assert len(lost.events) == 1 and LEADER_LOST.matches(lost.events[0])
     assert lost.info["found"] == 0.0 and math.isnan(lost.info["d"])
     again = beh.step(_obs(2, behind), [])
     assert again.events == [] and np.array_equal(again.action, [0.0, 0.0])  # said once
     back = beh.step(_obs(3, seen), [])
-    assert len(back.events) == 1 and back.events[0].startswith("target regained: d=")
+    assert len(back.events) == 1 and abs(TARGET_REGAINED.fields(back.events[0])["d"] - d) < 0.01
     assert back.info["found"] == 1.0 and abs(back.info["d"] - d) < 0.01 and np.any(back.action != 0)
     assert (back.info["lead_d"], back.info["lead_phi"]) == (0.0, 0.0)  # the tracker forgot the leader: at rest again
     assert beh.step(_obs(4, seen), []).events == []

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from agents.events import TARGET_ACQUIRED, kind
 from stereo_world import scenario
 from swarm.runtime import RunLog, Simulation, load_run
 
@@ -42,7 +43,7 @@ def test_follower_holds_the_distance_from_pixels(tmp_path, name, controller):
     assert np.max(np.abs(phi[late])) < 2.0
     est = run["metric_stereo_follow_estimate_error"][1:]
     assert np.nanmax(np.abs(est)) <= 0.010  # the stereo d against the truth at image time
-    assert [e["event"].split(":")[0] for e in run.events] == ["target acquired"]
+    assert [kind(e["event"]) for e in run.events] == [TARGET_ACQUIRED]
     assert np.all(run["info_found"][1:, 1] == 1.0)
     assert np.all(run["info_lead_d"][1:, 1][late] > 0.15)  # the leader's 0.2 m/s, seen from the follower
 

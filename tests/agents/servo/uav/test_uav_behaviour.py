@@ -5,6 +5,7 @@ benchmarks/bench_uav.py (dt = 0.02 s instead of the scenario's 0.01 s, shorter r
 import numpy as np
 import pytest
 
+from agents.events import FEW_TARGET_POINTS, GAINS_BOOSTED
 from agents.servo.uav_adaptive import VARIANTS, UavAdaptiveTracking, resolve
 from swarm.config import ConfigError, load
 from swarm.runtime.tick import AgentFailed, Simulation
@@ -57,7 +58,7 @@ def test_default_with_1px_noise_identifies_rho_and_b(noisy):
     t = noisy["t"]
     assert np.abs(noisy["rho"][t >= 20] * 3 - 1).max() < 0.02
     assert np.abs(noisy["b"][t >= 45] / 3 - 1).max() < 0.02
-    assert any("boosted" in e for e in noisy["events"])
+    assert any(GAINS_BOOSTED.matches(e) for e in noisy["events"])
 
 
 def test_paper_variant_from_the_sec_V_start_flips_within_a_second():
@@ -66,7 +67,7 @@ def test_paper_variant_from_the_sec_V_start_flips_within_a_second():
     r = run(PAPER, 100, dt=0.01)
     assert r["end"].startswith("agent uav_0 halted at step") and "flipped" in r["end"]
     assert r["t"][-1] < 1.0 and r["z"].min() > 5.0
-    assert any("target points seen" in e for e in r["events"])
+    assert any(FEW_TARGET_POINTS.matches(e) for e in r["events"])
 
 
 @pytest.mark.slow

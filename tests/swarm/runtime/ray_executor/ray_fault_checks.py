@@ -26,6 +26,7 @@ from proc_tree import descendants, wait_gone
 from swarm_factories import consensus_raw
 from swarm import config
 from swarm.runtime import RunLog, Simulation, load_run
+from swarm.runtime.events import AGENT_FAILED
 from swarm.runtime.ray_executor import ClusterUnreachable, check_address
 
 HERE = Path(__file__).resolve().parent
@@ -63,7 +64,7 @@ def part_a(tmp: Path) -> dict:
     os.kill(pids[2], signal.SIGSTOP)
     status = sim.run(7)  # closes: the actors and the local Ray end
     run = load_run(tmp / "a")
-    failed = {e["agent"]: [e["k"], e["event"]] for e in run.events if e["event"].startswith("agent failed")}
+    failed = {e["agent"]: [e["k"], f["error"]] for e in run.events if (f := AGENT_FAILED.fields(e["event"]))}
     x = run["state_robot"]
     moved = [bool((x[-1, i] != x[4, i]).any()) for i in range(4)]
     return {"status": status, "rows": len(run["k"]), "failed": failed, "moved_after_step_3": moved,
