@@ -108,6 +108,15 @@ TARGET_LOST = _kind("target_lost", "{who}: target lost", "a servo law sees too f
 HANDS_OVER = _kind("hands_over", "{who}: start {side} the straight-line region (margin {margin:+.1f} deg): "
                                  "hands over to {to}",
                    "an FoV homography law gives the run to the other one (side: inside, outside)")
+FOV_STEP = _kind("fov_step", "servo_fov_5step: step {step:d} at t={t:.2f}",
+                 "the 5-step FoV law entered step ``step`` (info['step'] holds it)")
+FOV3_STEP = _kind("fov3_step", "servo_fov_3step: step {step:d} ({phase}) at t={t:.2f}",
+                  "the 3-step FoV law entered step ``step`` (info['step'] holds it)")
+FOV_PLAN = _kind("fov_plan", "servo_fov_5step: plan beta={beta:.1f} deg, I=({x:.3f}, {z:.3f}) d",
+                 "the 5-step FoV law's plan: the T-curves' bearing beta and their meeting point I (units of d)")
+FOV_NO_PLAN = _kind("fov_no_plan", "servo_fov_5step: no plan, stopping: {why}", "the 5-step FoV law has no plan from here and stops")
+FOV_APPROACH = _kind("fov_approach", "servo_fov_5step: no plan: {why}; along the line of sight to the target first",
+                     "the 5-step FoV law has no plan from here: along the line of sight first (info['step'] = 0)")
 KEY_IMAGE = _kind("key_image", "visual_memory_nav: key image {key:d} at t={t:.2f}",
                   "the visual memory switched to key image ``key`` (info['key'] holds it)")
 LAST_KEY_STOP = _kind("last_key_stop", "visual_memory_nav: stop at the last key image, t={t:.2f}",

@@ -9,7 +9,6 @@ image, the time to converge (2 cm / 1 deg) and the switching times.
 from __future__ import annotations
 
 import argparse
-import re
 import time
 
 import numpy as np
@@ -21,14 +20,15 @@ from swarm.world.so3 import rpy_to_R
 
 class Keep:
     def __init__(self) -> None:
-        self.rows, self.events = [], []
+        self.rows, self.steps = [], []
 
     def start(self, sim) -> None:
         self.sim = sim
 
     def record(self, r) -> None:
         self.rows.append((r.world.t, r.world.states[0].copy(), dict(r.metrics)))
-        self.events.extend((r.world.t, a, e) for a, e in r.events)
+        # the law's step (FoV laws) or key image (visual memory), from the typed info of each agent
+        self.steps.append((r.world.t, [None if d is None else d.info.get("step", d.info.get("key")) for d in r.decisions]))
 
     def close(self, status: str) -> None:
         pass
@@ -58,8 +58,15 @@ def case(name: str, overrides: list[str]) -> list[dict]:
         errs = [errors(kind, r[1][j], goal) for r in keep.rows]
         ok = [p < 0.02 and a < 1.0 for p, a in errs]
         t_conv = next((keep.rows[i][0] for i in range(len(ok)) if all(ok[i:])), float("nan"))
-        sw = [f"{e.split(': ', 1)[1].split(' at')[0].replace('step ', 's').replace('key image ', 'k')}@{t:.1f}"
-              for t, a, e in keep.events if a == f"{g.group}_{j}" and re.search(r"step \d|key image \d", e)]
+        i = j  # the first group's agents come first
+        mark = "k" if name == "visual_memory_nav" else "s"
+        sw, last = [], None
+        for t, vals in keep.steps:
+            v = vals[i]
+            if v is not None and v != last:
+                if last is not None:
+                    sw.append(f"{mark}{int(v)}@{t:.1f}")
+                last = v
         init = g.init.poses[j]
         out.append({"law": name, "init": "(" + ", ".join(f"{v:g}" for v in init) + ")", "pos": errs[-1][0],
                     "ang": errs[-1][1], "fov": fov, "t_conv": t_conv, "switch": " ".join(sw), "wall": wall})

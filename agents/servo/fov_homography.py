@@ -107,6 +107,7 @@ from typing import Annotated, ClassVar, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import Pos, wrap_atan2
 from agents.observations import Observation
@@ -322,7 +323,7 @@ class _FovBase(Behaviour):
                 return d
         H = self.homography(obs)
         if H is None:
-            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[f"{self.name}: target lost"])
+            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[ev.TARGET_LOST.text(who=self.name)])
         if not self.chosen:
             self.chosen = True
             x, z, _ = planar_motion_from_homography(H, self.n, 1.0, self.ax, self.ay)
@@ -334,10 +335,9 @@ class _FovBase(Behaviour):
                 self.delegate.reset(self.spec, self.rng)
                 self.delegate.search, self.delegate.chosen = None, True
                 why = "inside" if ok else "outside"
-                ev = (f"{self.name}: start {why} the straight-line region (margin {np.degrees(margin):+.1f} deg): "
-                      f"hands over to {other.name}")
+                said = ev.HANDS_OVER.text(who=self.name, side=why, margin=np.degrees(margin), to=other.name)
                 d = self.delegate.step(obs, inbox)
-                return Decision(action=d.action, info=d.info, outbox=d.outbox, events=[ev, *d.events])
+                return Decision(action=d.action, info=d.info, outbox=d.outbox, events=[said, *d.events])
         return self.law(obs, H)
 
     # -- the phases (each law's ``PHASES``) -------------------------------------------------
@@ -414,7 +414,7 @@ class FovHomography3(_FovBase):
     def law(self, obs: Observation, H: np.ndarray) -> Decision:
         t = self._measure(obs, H)
         for k in self._advance(t):
-            t.events.append(f"servo_fov_3step: step {k} ({self.PHASES[k].name}) at t={t.t:.2f}")
+            t.events.append(ev.FOV3_STEP.text(step=k, phase=self.PHASES[k].name, t=t.t))
         v, w = self.PHASES[self.step_no].law(self, t)
         info = {**self._entries(H), "f": float(t.f), "e_a": float(t.e_a), "step": self.step_no}
         return Decision(action=self._saturate(v, w), info=info, events=t.events)
@@ -597,7 +597,7 @@ class FovHomography5(_FovBase):
         self._locate(t)
         self._aim(t)
         if self._advance(t):
-            t.events.append(f"servo_fov_5step: step {self.step_no} at t={t.t:.2f}")
+            t.events.append(ev.FOV_STEP.text(step=self.step_no, t=t.t))
             self._aim(t)
         v, w = self.PHASES[self.step_no].law(self, t)
         u = self._saturate(v, w)
@@ -661,9 +661,9 @@ class FovHomography5(_FovBase):
     def _approach_decision(self, t: _Tick5) -> Decision:
         """Phase 0's decision (info step 0, said once), or with ``approach`` off a stop that says why."""
         if not self.params.approach:
-            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[t.no_plan])
+            return Decision(action=np.zeros(2), info={"step": self.step_no}, events=[ev.FOV_NO_PLAN.text(why=t.no_plan)])
         v, w = self._law_approach(t)
-        events = [] if self.approaching else [f"{t.no_plan}: along the line of sight to the target first"]
+        events = [] if self.approaching else [ev.FOV_APPROACH.text(why=t.no_plan)]
         self.approaching = True
         return Decision(action=self._saturate(v, w), info={**self._entries(t.H), "step": 0}, events=events)
 
@@ -680,7 +680,7 @@ class FovHomography5(_FovBase):
     # -- phase 2 (G2): forward along the first T-curve ----------------------------------------
     def _said_plan(self, t: _Tick5) -> str:
         pl = self.plan
-        return f"servo_fov_5step: plan beta={np.degrees(pl.beta):.1f} deg, I=({pl.I[0]:.3f}, {pl.I[1]:.3f}) d"
+        return ev.FOV_PLAN.text(beta=np.degrees(pl.beta), x=pl.I[0], z=pl.I[1])
 
     def _aim_curve_1(self, t: _Tick5) -> None:
         """h13^G2: the first T-curve's bearing, corrected towards the planned spiral."""

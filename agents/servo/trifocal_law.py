@@ -98,6 +98,7 @@ from typing import Annotated, ClassVar, Literal
 import msgspec
 import numpy as np
 
+from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
 from agents.geometry import NonNeg, Pos
 from agents.observations import Observation
@@ -405,5 +406,5 @@ class TrifocalServo(Behaviour):
             Exit("tensor, tr >= tau", _tensor_and(_tau_elapsed), "orientation"),
             Exit("tensor, |det M| >= T_h", _tensor_and(_regular), "decoupling"),
             Exit("tensor", _has_tensor, "bounded")),
-            on_enter=lambda k: [f"servo tensor lost: {k.error}"]),
+            on_enter=lambda k: [ev.SERVO_LOST.text(what="tensor", error=k.error)]),
     }

@@ -3,7 +3,6 @@ and 5-step switched laws reach the goal, in the slides' step order, and never lo
 
 from __future__ import annotations
 
-import re
 
 import msgspec
 import numpy as np
@@ -20,7 +19,10 @@ def _final_errors(tr, goal=(0.0, 0.0, 0.0)):
 
 
 def _step_sequence(tr, agent: str) -> list[int]:
-    return [int(m.group(1)) for e in tr.events_of(agent) if (m := re.search(r"step (\d)", e))]
+    """The steps the law entered, in order, from its typed info["step"] (the first one excluded)."""
+    i = int(agent.rsplit("_", 1)[1])
+    steps = [int(s) for s in tr.info_of(i, "step") if np.isfinite(s)]
+    return [b for a, b in zip(steps, steps[1:]) if b != a]
 
 
 @pytest.mark.slow
