@@ -85,14 +85,8 @@ Noise (0.5 px, benchmarks/bench_servo_laws.py). Two effects bound the final erro
   floor of 2.7, 5.3, 4.7, 12.5 cm along the axis. The measured final errors (2 seeds) lie within
   about twice that floor; more features, not a different control, would lower it.
 
-Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
-need the target in the image: ``search`` turns the robot in place until at least
-``search_matches`` features match the goal image (towards their centroid once seen; a full turn
-without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
-of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
-starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
-the target was last seen and restarts the law from the image that shows it centred (a new first
-image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+Start: the target search and the restarts after lost matches (too few for F or H) of every
+pinhole ground law (agents/servo/law_setup.py, ``PinholeGroundLaw``). ``region``: a start more than
 ``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
 bearing psi) is said once (``switching.epipolar_region``): with the target centred, step 1 drives
 e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
@@ -110,15 +104,14 @@ from __future__ import annotations
 import numpy as np
 
 from agents import events as ev
-from agents.base import AgentSpec, Behaviour, Decision
+from agents.base import AgentSpec, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
-from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
+from agents.servo.law_setup import Fraction, PinholeGroundLaw, PinholeLawParams, apply_variant
 from agents.servo.matching import correspond, ImageMatcher
-from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
+from agents.servo.switching import cosine_decay, epipolar_region, sat, search_decision, TargetSearch
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental
 from comms.messages import Message
 
@@ -194,7 +187,7 @@ def depth_sensitivity(e12: float, e21: float, alpha: float, rho12: float, sin_mi
     return float(-alpha * s / (rho12 * np.cos(np.arctan(e12 / alpha)) ** 2))
 
 
-class EpipolarServo(Behaviour):
+class EpipolarServo(PinholeGroundLaw):
     """Epipolar (FM) visual servoing: sliding-mode decoupling/bounded switching, then depth from a third view."""
 
     name = "servo_epipolar"
@@ -223,24 +216,12 @@ class EpipolarServo(Behaviour):
         def __post_init__(self) -> None:
             apply_variant(self, VARIANTS)
 
-    @classmethod
-    def needs(cls, p: Params) -> Needs:
-        return ground_needs(p.camera, render=p.features == "image")
-
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
-        p = self.params
-        self.goal = spec.goal_views[0][p.camera]
-        self.goal_matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
-        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
-        self.t0 = 0.0                   # the law's start (after the search)
-        self.restarted = 0
-        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
         self.initial = None
         self.init_matcher = None
         self.e0: tuple[float, float] | None = None
         self.depth: dict | None = None
-        self.modes = ModeLog()
 
     # -- measurements -------------------------------------------------------------------------
     def _epipoles(self, ref, cur, matcher) -> tuple[float, float, int]:
@@ -260,7 +241,7 @@ class EpipolarServo(Behaviour):
         info = {"e23": np.nan, "e32": np.nan, "e23_d": np.nan, "e32_d": np.nan, "e12": np.nan, "e13": np.nan,
                 "e12_d": np.nan, "e21": np.nan, "sin_phi_psi": np.nan, "inliers": 0.0}
         if self.search is not None and not self.search.done:
-            d = search_decision(self.search, self.goal, cam, p.ratio, self.goal_matcher, obs.t, self.spec.dt, self.name,
+            d = search_decision(self.search, self.goal, cam, p.ratio, self.matcher, obs.t, self.spec.dt, self.name,
                                 self.modes, dict(info, phase=0.0), p.v_max, p.w_max)
             if d is not None:
                 return d
@@ -272,7 +253,7 @@ class EpipolarServo(Behaviour):
                 self.init_matcher = ImageMatcher(cam.image)
         alpha = float(cam.K[0, 0])
         try:
-            e32, e23, n_in = self._epipoles(self.goal, cam, self.goal_matcher)
+            e32, e23, n_in = self._epipoles(self.goal, cam, self.matcher)
         except ValueError as err:
             return self._lost(t, info, 0.0, "epipoles", err)
         info.update(e23=e23, e32=e32, inliers=float(n_in))

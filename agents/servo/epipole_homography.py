@@ -42,14 +42,8 @@ heading measured from H removes that degree of freedom, as in the H law alone.
 Estimation (agents.vision.planar_motion): F is ``planar_fundamental`` (RANSAC, linear fit,
 Sampson refit on the inliers), H ``planar_homography`` (RANSAC, least squares on the inliers).
 
-Start (default variant; issue 20's grid of starts, benchmarks/bench_servo_grid.py). The laws
-need the target in the image: ``search`` turns the robot in place until at least
-``search_matches`` features match the goal image (towards their centroid once seen; a full turn
-without them: "cannot start"); a first image whose matches' centroid is within ``search_start``
-of the half-width starts at once, so a start that shows its target is unchanged. The law's clock
-starts there. Lost matches later (too few for F or H): the robot turns back towards the side where
-the target was last seen and restarts the law from the image that shows it centred (a new first
-image; at most ``restarts`` times), instead of stopping for good. ``region``: a start more than
+Start: the target search and the restarts after lost matches (too few for F or H) of every
+pinhole ground law (agents/servo/law_setup.py, ``PinholeGroundLaw``). ``region``: a start more than
 ``region_frac`` of the half-width off the target's axis in epipole terms (|e_32(0)|, the robot's
 bearing psi) is said once (``switching.epipolar_region``): with the target centred, step 1 drives
 e_23 towards -e_32, i.e. the target |psi| off the optical axis, beyond the image.
@@ -65,15 +59,14 @@ from __future__ import annotations
 import numpy as np
 
 from agents import events as ev
-from agents.base import AgentSpec, Behaviour, Decision
+from agents.base import AgentSpec, Decision
 from agents.geometry import Pos, NonNeg
 from agents.observations import Observation
-from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
-from agents.servo.matching import correspond, ImageMatcher
-from agents.servo.switching import cosine_decay, epipolar_region, ModeLog, sat, search_decision, TargetSearch
+from agents.servo.law_setup import Fraction, PinholeGroundLaw, PinholeLawParams, apply_variant
+from agents.servo.matching import correspond
+from agents.servo.switching import cosine_decay, epipolar_region, sat, search_decision, TargetSearch
 from agents.servo.epipolar import bounded_control, decoupling_control, decoupling_allowed, epipole_angles, initial_e23_desired
 from agents.servo.homography_law import choose_gt, desired_h, heading_from_h, homography_control
 from agents.vision.planar_motion import planar_epipoles, planar_fundamental, planar_homography
@@ -95,7 +88,7 @@ def blend_weight(t: float, tau: float, tau_blend: float) -> float:
     return cosine_decay(1.0, t - tau, tau_blend)[0]
 
 
-class EpipoleHomographyServo(Behaviour):
+class EpipoleHomographyServo(PinholeGroundLaw):
     """Epipoles + homography visual servoing: delta-weighted epipolar and homography laws."""
 
     name = "servo_epipole_homography"
@@ -127,23 +120,11 @@ class EpipoleHomographyServo(Behaviour):
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
-    @classmethod
-    def needs(cls, p: Params) -> Needs:
-        return ground_needs(p.camera, render=p.features == "image")
-
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
-        p = self.params
-        self.goal = spec.goal_views[0][p.camera]
-        self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.e0: tuple[float, float] | None = None
         self.h_start: tuple[float, float, float] | None = None
         self.gt = 0.0
-        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
-        self.t0 = 0.0                   # the law's start (after the search)
-        self.restarted = 0
-        self.last_u = 0.0               # centroid (centred px) of the goal's matches, last seen
-        self.modes = ModeLog()
 
     def step(self, obs: Observation, inbox: list[Message]) -> Decision:
         p = self.params

@@ -35,7 +35,7 @@ would kink at T1). hdot33^d is continuous at T1 when T2 = 2 T1 (the default).
 
 Variants (``VARIANTS``): ``paper`` the slide's tracking law with g_t chosen once from the
 first image's heading, the linear planar-motion H and the scenario's T1, T2, from the first image
-as it comes; ``default`` adds the target ``search`` (as agents/servo/epipolar.py, with restarts
+as it comes; ``default`` adds the target ``search`` (agents/servo/law_setup.py, ``PinholeGroundLaw``, with restarts
 after lost matches: the search turns towards where the target was last seen and the law re-plans
 from there), ``replan`` (g_t re-chosen from the measured heading until T1), ``stretch`` (T1, T2
 scaled so the planned speed peaks at ``v_frac`` v_max), ``refine`` (3-parameter fit of H) and the
@@ -50,15 +50,14 @@ import msgspec
 import numpy as np
 
 from agents import events as ev
-from agents.base import AgentSpec, Behaviour, Decision
+from agents.base import AgentSpec, Decision
 from agents.geometry import Pos
 from agents.observations import Observation
-from agents.spec import Needs
 from agents.geometry import clip_action
 from agents.servo.frames import centred_pixels
-from agents.servo.law_setup import Fraction, PinholeLawParams, apply_variant, ground_needs
-from agents.servo.matching import correspond, ImageMatcher
-from agents.servo.switching import ModeLog, TargetSearch
+from agents.servo.law_setup import Fraction, PinholeGroundLaw, PinholeLawParams, apply_variant
+from agents.servo.matching import correspond
+from agents.servo.switching import TargetSearch
 from agents.vision.homography import planar_motion_from_homography, planar_motion_homography
 from agents.vision.planar_motion import planar_homography
 from comms.messages import Message
@@ -184,7 +183,7 @@ def heading_from_h(H: np.ndarray, normal: np.ndarray, ax: float, ay: float) -> f
     return planar_motion_from_homography(H, normal, 1.0, ax, ay)[2]
 
 
-class HomographyServo(Behaviour):
+class HomographyServo(PinholeGroundLaw):
     """Homography (H) visual servoing: tracking of h13, h33 to H = I with the heading fixed through g_t."""
 
     name = "servo_homography"
@@ -215,24 +214,12 @@ class HomographyServo(Behaviour):
             if self.d_over_nz == 0:
                 raise ValueError("the plane ratio d_over_nz must not be 0")
 
-    @classmethod
-    def needs(cls, p: Params) -> Needs:
-        return ground_needs(p.camera, render=p.features == "image")
-
     def reset(self, spec: AgentSpec, rng: np.random.Generator) -> None:
         super().reset(spec, rng)
-        p = self.params
-        self.goal = spec.goal_views[0][p.camera]
-        self.matcher = ImageMatcher(self.goal.image) if p.features == "image" else None
         self.init: tuple[float, float, float, float] | None = None   # h13_0, h33_0, phi0, gt
-        self.T1, self.T2 = p.T1, p.T2
+        self.T1, self.T2 = self.params.T1, self.params.T2
         self.phi: float | None = None                                 # filtered heading (heading)
         self.w_last = 0.0
-        self.t0 = 0.0                                                 # the law's start (after the search)
-        self.search = TargetSearch(p.search_w, p.search_matches, p.search_centre, p.search_start) if p.search else None
-        self.restarted = 0
-        self.last_u = 0.0                                             # centroid of the goal's matches, last seen
-        self.modes = ModeLog()
 
     def heading(self, phi_measured: float) -> float:
         """phi filtered with the commanded rotation: phi_k = (1 - a)(phi_k-1 + w_k-1 dt) + a phi_measured
