@@ -87,7 +87,7 @@ def _global_side_effects(path: Path) -> list[str]:
 
 # entry points, which may: the CLI, the bench, the agent processes and the Ray actors (processes of
 # their own), and the conformance kit (it reseeds numpy's global RNG on purpose and restores it)
-ENTRY_POINTS = {"swarm/cli.py", "swarm/bench.py", "swarm/runtime/processes.py", "swarm/runtime/ray_executor.py", "swarm/check.py"}
+ENTRY_POINTS = {"swarm/cli.py", "swarm/bench/__init__.py", "swarm/runtime/processes.py", "swarm/runtime/ray_executor.py", "swarm/check.py"}
 
 
 def test_no_global_side_effect_left_in_library_code():

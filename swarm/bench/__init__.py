@@ -97,7 +97,7 @@ def bench_tick_processes(quick: bool = False) -> list[dict]:
     cold after every context switch cannot approach echo workers with 9+ processes on 2 cores
     (issue 2 ended blocked on ">= 0.5 of the floor"; issue 21 retired it). What a user gains from
     per-agent processes is measured on vision-heavy runs (``vision_processes``)."""
-    from swarm.runtime.transport_floors import start_pipe
+    from swarm.bench.transport_floors import start_pipe
 
     rows = []
     for n in (8, 32):
@@ -167,7 +167,7 @@ def bench_transports(quick: bool = False) -> list[dict]:
     heading_consensus (232 bytes up, 148 down; 920 up at N = 32), in alternation, relative to pipe."""
     import importlib.util
 
-    from swarm.runtime.transport_floors import FLOORS
+    from swarm.bench.transport_floors import FLOORS
 
     rows = []
     for n, up in ((8, 232), (32, 920)):
@@ -392,6 +392,9 @@ def _consensus_kernel(sim, landmarks: int = 200):
     return tick
 
 
+_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the tree of this package
+
+
 def _peak_rss_mb(n: int, ticks: int = 5) -> float:
     """Peak RSS (MB) of a fresh process that builds the n-robot swarm and runs ``ticks`` ticks."""
     import subprocess
@@ -403,8 +406,7 @@ def _peak_rss_mb(n: int, ticks: int = 5) -> float:
             f"for _ in range({ticks}): sim.step()\n"
             "print(next(l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600,
-                         env={**os.environ, "PYTHONPATH": os.pathsep.join([os.path.dirname(os.path.dirname(
-                             os.path.abspath(__file__))), os.environ.get("PYTHONPATH", "")])})
+                         env={**os.environ, "PYTHONPATH": os.pathsep.join([_ROOT, os.environ.get("PYTHONPATH", "")])})
     return int(out.stdout.split()[-1]) / 1024.0  # kB
 
 

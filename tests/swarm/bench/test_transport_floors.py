@@ -7,7 +7,7 @@ import multiprocessing as mp
 
 import pytest
 
-from swarm.runtime.transport_floors import FLOORS
+from swarm.bench.transport_floors import FLOORS
 
 
 @pytest.mark.parametrize("name", sorted(FLOORS))
