@@ -17,7 +17,6 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import msgspec
-
 import numpy as np
 
 from agents.base import AgentSpec, Behaviour
