@@ -58,20 +58,33 @@ def by_weight(names):
     return [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY_SCENARIOS else n for n in names]
 
 
-def run_raw(raw: dict, executor: str | None = None):
-    """(simulation, per-step results) of a raw scenario run for its ``sim.steps`` (``executor``
-    overrides ``sim.executor``); the simulation is closed after, even when a step raises."""
-    from swarm import config
+def run_validated(sc):
+    """(simulation, per-step results) of a validated scenario run for its ``sim.steps``; the
+    simulation is closed after, even when a step raises."""
     from swarm.runtime import Simulation
 
-    if executor is not None:
-        raw = {**raw, "sim": {**raw["sim"], "executor": executor}}
-    sim = Simulation(config.validate(raw))
+    sim = Simulation(sc)
     sim.reset()
     out = []
     try:
-        for _ in range(raw["sim"]["steps"]):
+        for _ in range(sc.sim.steps):
             out.append(sim.step())
     finally:
         sim.close()
     return sim, out
+
+
+def run_raw(raw: dict, executor: str | None = None):
+    """:func:`run_validated` of a raw scenario (``executor`` overrides ``sim.executor``)."""
+    from swarm import config
+
+    if executor is not None:
+        raw = {**raw, "sim": {**raw["sim"], "executor": executor}}
+    return run_validated(config.validate(raw))
+
+
+def run_scenario(name: str, overrides=()):
+    """:func:`run_validated` of a shipped scenario with ``--set`` style overrides."""
+    from swarm import config
+
+    return run_validated(config.load(name, list(overrides)))

@@ -7,6 +7,7 @@ import pytest
 
 from swarm.config import ConfigError, load
 from swarm.runtime.tick import Simulation
+from swarm_factories import run_scenario
 
 
 def _run(executor: str, overrides=(), keep=None):
@@ -102,15 +103,7 @@ def test_opencv_features_on_rendered_images_associate_the_same_3d_points():
 
 
 def _final_metrics(overrides=()) -> dict:
-    sc = load("data_association", list(overrides))
-    sim = Simulation(sc)
-    sim.reset()
-    try:
-        for _ in range(sc.sim.steps):
-            r = sim.step()
-    finally:
-        sim.close()
-    return r.metrics
+    return run_scenario("data_association", overrides)[1][-1].metrics
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ from agents.multi.map_merging import relative_heading, stereo_local_map, to_comm
 from swarm.config import load
 from swarm.runtime.tick import Simulation, build_world
 from swarm.sensing.sensors import make_sensor
+from swarm_factories import run_scenario
 
 PROP = settings(max_examples=40, deadline=None)
 angle = st.floats(-np.pi, np.pi)
@@ -109,28 +110,14 @@ def test_scenario_common_frame_and_merged_map_converge():
 def test_map_merging_identical_on_both_executors():
     out = {}
     for ex in ("inprocess", "processes"):
-        sc = load("map_merging", ["sim.steps=14", f"sim.executor={ex}", "agents[0].count=4",
-                                  "agents[0].init.poses=[[-4.5, -0.5, 0.3], [-2.5, 0.8, 2.0], [-0.8, -1.0, -1.2], [1.0, 0.6, 3.0]]"])
-        sim = Simulation(sc)
-        sim.reset()
-        try:
-            res = [sim.step() for _ in range(sc.sim.steps)]
-        finally:
-            sim.close()
+        _, res = run_scenario("map_merging", ["sim.steps=14", f"sim.executor={ex}", "agents[0].count=4",
+                                              "agents[0].init.poses=[[-4.5, -0.5, 0.3], [-2.5, 0.8, 2.0], [-0.8, -1.0, -1.2], [1.0, 0.6, 3.0]]"])
         out[ex] = [np.concatenate([np.ravel(d.info["mm_map"]), d.info["mm_pose"], np.ravel(d.info["labels"])]) for d in res[-1].decisions]
     assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(out["inprocess"], out["processes"]))
 
 
 def _final(overrides) -> dict:
-    sc = load("map_merging", list(overrides))
-    sim = Simulation(sc)
-    sim.reset()
-    try:
-        for _ in range(sc.sim.steps):
-            r = sim.step()
-    finally:
-        sim.close()
-    return r.metrics
+    return run_scenario("map_merging", overrides)[1][-1].metrics
 
 
 def test_common_frame_and_merged_map_under_latency_and_loss():

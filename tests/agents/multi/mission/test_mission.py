@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from loopback import run_in_loopback
+from swarm_factories import run_validated
 
 from swarm import config
-from swarm.runtime import Simulation
 from swarm.config import goal_conditions
 from swarm.verdict import judge
 
@@ -23,11 +23,7 @@ pytestmark = pytest.mark.slow  # closed-loop runs of 25-30 s each
 def run(overrides: list[str], steps: int | None = None):
     """(scenario, per-step results) of the mission in one process."""
     sc = config.load("mission", ["sim.executor=inprocess", *overrides, *([f"sim.steps={steps}"] if steps else [])])
-    sim = Simulation(sc)
-    sim.reset()
-    out = [sim.step() for _ in range(sc.sim.steps)]
-    sim.close()
-    return sc, out
+    return sc, run_validated(sc)[1]
 
 
 def phases(results) -> np.ndarray:
