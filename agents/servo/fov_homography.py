@@ -109,7 +109,7 @@ import numpy as np
 
 from agents import events as ev
 from agents.base import AgentSpec, Behaviour, Decision
-from agents.geometry import Pos, wrap_atan2
+from agents.geometry import Pos, clip_action, wrap_atan2
 from agents.observations import Observation
 from agents.spec import Needs
 from agents.servo.frames import centred_pixels
@@ -371,8 +371,7 @@ class _FovBase(Behaviour):
         return self.H
 
     def _saturate(self, v: float, w: float) -> np.ndarray:
-        p = self.params
-        return np.array([float(np.clip(v, -p.v_max, p.v_max)), float(np.clip(w, -p.w_max, p.w_max))])
+        return clip_action(v, w, self.params.v_max, self.params.w_max)
 
     def _entries(self, H: np.ndarray) -> dict[str, float]:
         return {"h11": float(H[0, 0]), "h13": float(H[0, 2]), "h31": float(H[2, 0]), "h33": float(H[2, 2]), "uv": self.uv}
