@@ -64,8 +64,7 @@ def normalise_tensor(T: np.ndarray, how: str = "T121", previous: np.ndarray | No
             raise ValueError("T121 ~ 0: the tensor cannot be normalised by T121 (robot turned ~90 deg from the target heading)")
         return T / T[0, 1, 0]
     Tn = T / np.linalg.norm(T)
-    ref = previous if previous is not None else None
-    sgn = np.sign(np.sum(Tn * ref)) if ref is not None else np.sign(Tn[0, 1, 0])
+    sgn = np.sign(np.sum(Tn * previous)) if previous is not None else np.sign(Tn[0, 1, 0])
     return Tn * (sgn if sgn != 0 else 1.0)
 
 
